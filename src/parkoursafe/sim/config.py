@@ -1,0 +1,62 @@
+"""Simulator configuration (physics options, PD law, reset randomisation, health checks)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from parkoursafe.config import bounded, choice
+from parkoursafe.robot.a1 import RobotConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class PDConfig:
+  """torque = Kp * kp_scale * (scale * a + q_default - q) - Kd * kd_scale * qd, clipped to effort limits."""
+
+  kp: float = bounded(40.0, 0.0, 1000.0)
+  kd: float = bounded(1.0, 0.0, 100.0)
+  action_scale: float = bounded(0.25, 0.0, 10.0)
+  clip_actions: float = bounded(100.0, 0.0, None)  # |a| clip before scaling (legged_gym convention)
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicsConfig:
+  dt: float = bounded(0.005, 1e-4, 0.05)
+  decimation: int = bounded(4, 1, 100)  # physics steps per policy step (50 Hz by default)
+  integrator: str = choice("euler", ("euler", "implicitfast"))
+  cone: str = choice("pyramidal", ("pyramidal", "elliptic"))
+  iterations: int = bounded(10, 1, 1000)
+  ls_iterations: int = bounded(20, 1, 1000)
+  # MuJoCo's native CCD routes box-box pairs through the general convex (GJK/EPA) path;
+  # off, box-box uses the primitive box_box routine, far cheaper to compile and run.
+  native_ccd: bool = True
+  ccd_iterations: int = bounded(12, 1, 200)
+  nconmax: int = bounded(48, 1, 10000)  # contacts per world (pooled over all worlds)
+  njmax: int = bounded(256, 1, 100000)  # constraint rows per world (hard limit)
+
+
+@dataclasses.dataclass(frozen=True)
+class ResetConfig:
+  """Initial-state randomisation at each reset (uniform noise of the given half-width)."""
+
+  base_height: float = bounded(0.42, 0.05, 2.0)  # base z above the start surface (m)
+  xy_noise: float = bounded(0.0, 0.0, 5.0)
+  yaw_noise: float = bounded(0.0, 0.0, 3.1416)
+  joint_noise: float = bounded(0.0, 0.0, 1.0)  # rad, added to the default pose
+  base_vel_noise: float = bounded(0.0, 0.0, 5.0)  # m/s and rad/s on the free joint
+
+
+@dataclasses.dataclass(frozen=True)
+class HealthConfig:
+  max_qvel: float = bounded(1000.0, 1.0, None)  # |qvel| beyond this counts as an exploded world
+  reset_bad_worlds: bool = True
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+  robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
+  pd: PDConfig = dataclasses.field(default_factory=PDConfig)
+  physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+  reset: ResetConfig = dataclasses.field(default_factory=ResetConfig)
+  health: HealthConfig = dataclasses.field(default_factory=HealthConfig)
+  graph_capture: bool = True  # CUDA only; CPU always launches kernels directly
+  seed: int = bounded(0, 0, 2**31 - 1)

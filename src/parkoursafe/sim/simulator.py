@@ -1,0 +1,305 @@
+"""Batched A1 simulator: one MuJoCo-Warp Model/Data for N worlds, each on its own box terrain.
+
+Per-world terrain: the K box slots (and the ground plane) are static world-body geoms.
+MuJoCo-Warp never recomputes the poses of static geoms, so each world's box poses are
+written straight into ``d.geom_xpos`` / ``d.geom_xmat``; their sizes and bounding volumes
+live in the batched model fields ``geom_size`` / ``geom_rbound`` / ``geom_aabb``
+(``put_model(..., batch_sizes=...)``). Collision work stays O(K) per world.
+
+The state is exposed as zero-copy torch views of the Warp arrays. ``step`` runs
+decimation x (PD kernel + ``mjw.step``), a health check and the reset of unhealthy worlds,
+all as kernel launches (recorded once into a CUDA graph on GPU).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import gc
+import time
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import torch
+import warp as wp
+
+from parkoursafe.robot.a1 import JOINT_NAMES, a1_limits, default_joint_pos
+from parkoursafe.sim import kernels
+from parkoursafe.sim.config import SimConfig
+from parkoursafe.sim.scene import SceneInfo, build_scene
+
+
+def resolve_device(name: str = "auto") -> str:
+  """'auto' -> 'cuda:0' when Warp sees a GPU, else 'cpu'."""
+  if name == "auto":
+    return "cuda:0" if wp.get_cuda_device_count() > 0 else "cpu"
+  if name == "cuda":
+    name = "cuda:0"
+  if name.startswith("cuda") and wp.get_cuda_device_count() == 0:
+    raise RuntimeError(f"device '{name}' requested but Warp finds no CUDA device")
+  if name != "cpu" and not name.startswith("cuda"):
+    raise ValueError(f"unknown device '{name}' (use cpu, cuda, cuda:N or auto)")
+  return name
+
+
+@dataclasses.dataclass
+class TerrainArrays:
+  """The terrain bank as the simulator needs it (numpy, stacked over B terrains)."""
+
+  pos: np.ndarray  # (B,K,3)
+  half: np.ndarray  # (B,K,3)
+  quat: np.ndarray  # (B,K,4) w,x,y,z
+  ground_z: np.ndarray  # (B,)
+  start: np.ndarray  # (B,3) x, y, yaw
+  start_height: np.ndarray  # (B,)
+
+  @classmethod
+  def from_bank(cls, bank) -> "TerrainArrays":
+    return cls(bank.pos, bank.half, bank.quat, bank.ground_z, bank.start, bank.start_height)
+
+  @classmethod
+  def flat(cls, max_boxes: int = 0) -> "TerrainArrays":
+    from parkoursafe.sim.scene import PARK_HALF, PARK_Z
+
+    pos = np.zeros((1, max_boxes, 3))
+    pos[..., 2] = PARK_Z
+    quat = np.zeros((1, max_boxes, 4))
+    quat[..., 0] = 1.0
+    return cls(pos, np.full((1, max_boxes, 3), PARK_HALF), quat, np.zeros(1), np.zeros((1, 3)), np.zeros(1))
+
+  @property
+  def num_terrains(self) -> int:
+    return self.pos.shape[0]
+
+  @property
+  def max_boxes(self) -> int:
+    return self.pos.shape[1]
+
+
+class BatchedSim:
+  """N A1 worlds on per-world box terrains, stepped together on one device."""
+
+  def __init__(self, cfg: SimConfig, terrain: TerrainArrays, num_worlds: int, device: str = "auto"):
+    if num_worlds < 1:
+      raise ValueError(f"num_worlds must be >= 1, got {num_worlds}")
+    if terrain.num_terrains < 1:
+      raise ValueError("the terrain bank is empty")
+    self.cfg = cfg
+    self.num_worlds = num_worlds
+    self.device = resolve_device(device)
+    self.torch_device = torch.device(self.device)
+    self.mj_model, self.info = build_scene(cfg, terrain.max_boxes)
+    self.limits = a1_limits()
+    self.physics_steps = 0
+    self._graphs: dict[str, wp.Graph] = {}
+    self._use_graphs = cfg.graph_capture and self.device.startswith("cuda")
+    self.compile_seconds = 0.0
+
+    with self._scope():
+      self._build(terrain)
+    self.reset(torch.ones(num_worlds, dtype=torch.bool, device=self.torch_device))
+
+  # ----------------------------------------------------------------- construction
+  @contextlib.contextmanager
+  def _scope(self):
+    with wp.ScopedDevice(self.device):
+      yield
+
+  def _build(self, terrain: TerrainArrays) -> None:
+    n, info, mjm = self.num_worlds, self.info, self.mj_model
+    if not np.array_equal(info.joint_qpos_adr, np.arange(7, 19)) or not np.array_equal(info.joint_dof_adr, np.arange(6, 18)):
+      raise RuntimeError("expected the 12 joints right after the free joint, in JOINT_NAMES order")
+    batched = {"geom_size": n, "geom_rbound": n, "geom_aabb": n}
+    self.m = mjw.put_model(mjm, batch_sizes=batched)
+    self.m.opt.warn_overflow = 0  # reported per world by the health check instead of printed
+    p = self.cfg.physics
+    self.d = mjw.make_data(mjm, nworld=n, nconmax=p.nconmax, njmax=p.njmax)
+
+    f32 = dict(dtype=wp.float32)
+    self.actions = wp.zeros((n, 12), **f32)
+    self.torques_wp = wp.zeros((n, 12), **f32)
+    self.kp_scale_wp = wp.ones((n, 12), **f32)
+    self.kd_scale_wp = wp.ones((n, 12), **f32)
+    self.q_default = wp.array(default_joint_pos(self.cfg.robot), **f32)
+    self.tau_max = wp.array(self.limits.tau_max, **f32)
+    self.qpos_adr = wp.array(info.joint_qpos_adr, dtype=int)
+    self.dof_adr = wp.array(info.joint_dof_adr, dtype=int)
+    self.actuator_id = wp.array(info.actuator_ids, dtype=int)
+    self.box_geoms = wp.array(info.box_geoms, dtype=int)
+    self.bad_wp = wp.zeros(n, dtype=bool)
+    self.bad_counts_wp = wp.zeros(3, dtype=int)
+    self.reset_mask_wp = wp.zeros(n, dtype=bool)
+    self.reset_count = wp.zeros(n, dtype=int)
+    self.world_terrain_wp = wp.zeros(n, dtype=int)
+
+    k = terrain.max_boxes
+    self.bank_pos = wp.array(terrain.pos.reshape(-1, k, 3), dtype=wp.vec3)
+    self.bank_half = wp.array(terrain.half.reshape(-1, k, 3), dtype=wp.vec3)
+    self.bank_quat = wp.array(terrain.quat.reshape(-1, k, 4), dtype=wp.vec4)
+    self.bank_ground_z = wp.array(terrain.ground_z, **f32)
+    self.bank_start = wp.array(terrain.start, dtype=wp.vec3)
+    self.bank_start_height = wp.array(terrain.start_height, **f32)
+    self.num_terrains = terrain.num_terrains
+
+    # contact flags: one slot per robot body; the world body's geoms (terrain) come first
+    self.contact_bodies = tuple(self.info.body_names[b] for b in self.info.robot_bodies)
+    slot = -np.ones(mjm.nbody, dtype=np.int64)
+    slot[self.info.robot_bodies] = np.arange(len(self.info.robot_bodies))
+    self.body_slot = wp.array(slot, dtype=int)
+    self.num_terrain_geoms = 1 + k
+    if self.info.plane_geom != 0 or not np.array_equal(self.info.box_geoms, np.arange(1, k + 1)):
+      raise RuntimeError("expected the terrain geoms (plane, boxes) to be geoms 0..K")
+    self.contact_count_wp = wp.zeros((n, len(self.info.robot_bodies)), dtype=int)
+
+    # zero-copy torch views
+    t = wp.to_torch
+    self.qpos, self.qvel = t(self.d.qpos), t(self.d.qvel)
+    self.actions_t = t(self.actions)
+    self.torques = t(self.torques_wp)
+    self.kp_scale, self.kd_scale = t(self.kp_scale_wp), t(self.kd_scale_wp)
+    self.bad = t(self.bad_wp)
+    self.bad_counts = t(self.bad_counts_wp)
+    self.world_terrain = t(self.world_terrain_wp)
+    self._reset_mask_t = t(self.reset_mask_wp)
+    self.contact_count = t(self.contact_count_wp)
+    self.xpos, self.xquat = t(self.d.xpos), t(self.d.xquat)
+    self.overflow = t(self.d.overflow)
+    if self.device.startswith("cuda"):
+      # torch work on these views must be ordered with Warp's launches: share one stream
+      torch.cuda.set_stream(wp.stream_to_torch(wp.get_stream(self.device)))
+
+  # ----------------------------------------------------------------- state views
+  @property
+  def base_pos(self) -> torch.Tensor:
+    return self.qpos[:, 0:3]
+
+  @property
+  def base_quat(self) -> torch.Tensor:
+    """(w, x, y, z), world frame."""
+    return self.qpos[:, 3:7]
+
+  @property
+  def base_lin_vel_world(self) -> torch.Tensor:
+    return self.qvel[:, 0:3]
+
+  @property
+  def base_ang_vel_body(self) -> torch.Tensor:
+    """MuJoCo's free-joint angular velocity is expressed in the body frame."""
+    return self.qvel[:, 3:6]
+
+  @property
+  def joint_pos(self) -> torch.Tensor:
+    return self.qpos[:, 7:19]
+
+  @property
+  def joint_vel(self) -> torch.Tensor:
+    return self.qvel[:, 6:18]
+
+  @property
+  def dt(self) -> float:
+    """Policy step (s)."""
+    return self.cfg.physics.dt * self.cfg.physics.decimation
+
+  joint_names = JOINT_NAMES
+
+  # ----------------------------------------------------------------- stepping
+  def step(self, actions: torch.Tensor) -> None:
+    """Applies `actions` (N,12) for one policy step: decimation x (PD + physics), health, resets."""
+    if actions.shape != (self.num_worlds, 12):
+      raise ValueError(f"actions must have shape ({self.num_worlds}, 12), got {tuple(actions.shape)}")
+    self.actions_t.copy_(actions)
+    self._run("step", self._step_body)
+    self.physics_steps += self.cfg.physics.decimation
+
+  def reset(self, mask: torch.Tensor, terrain_ids: torch.Tensor | None = None) -> None:
+    """Resets the worlds where `mask` (N,) is True; optionally assigns them new terrains."""
+    if mask.shape != (self.num_worlds,):
+      raise ValueError(f"mask must have shape ({self.num_worlds},), got {tuple(mask.shape)}")
+    if terrain_ids is not None:
+      self.world_terrain.copy_(torch.where(mask, terrain_ids.to(self.world_terrain.dtype), self.world_terrain))
+    self._reset_mask_t.copy_(mask)
+    self._run("reset", self._reset_body)
+
+  def _run(self, name: str, body) -> None:
+    with self._scope():
+      if not self._use_graphs:
+        body()
+        return
+      graph = self._graphs.get(name)
+      if graph is None:
+        t0 = time.perf_counter()
+        body()  # first call compiles and loads every kernel; capture may not do that
+        wp.synchronize_device()
+        self.compile_seconds += time.perf_counter() - t0
+        gc_enabled = gc.isenabled()
+        gc.disable()  # stale finalisers during capture corrupt graphs (seen in mjlab)
+        try:
+          with wp.ScopedCapture() as cap:
+            body()
+        finally:
+          if gc_enabled:
+            gc.enable()
+        graph = self._graphs[name] = cap.graph
+      wp.capture_launch(graph)
+
+  def _step_body(self) -> None:
+    p, pd = self.cfg.physics, self.cfg.pd
+    n = self.num_worlds
+    for _ in range(p.decimation):
+      wp.launch(
+        kernels.pd_torque, dim=(n, 12),
+        inputs=[self.actions, self.q_default, self.qpos_adr, self.dof_adr, self.actuator_id, self.tau_max,
+                self.kp_scale_wp, self.kd_scale_wp, pd.kp, pd.kd, pd.action_scale, pd.clip_actions,
+                self.d.qpos, self.d.qvel],
+        outputs=[self.d.ctrl, self.torques_wp],
+      )
+      mjw.step(self.m, self.d)
+    wp.launch(
+      kernels.health_check, dim=n,
+      inputs=[self.d.qpos, self.d.qvel, self.d.overflow, kernels.FATAL_OVERFLOW, self.cfg.health.max_qvel],
+      outputs=[self.bad_wp, self.bad_counts_wp],
+    )
+    self._update_contacts()
+    if self.cfg.health.reset_bad_worlds and (self._use_graphs or bool(self.bad.any())):
+      # (on CPU the host check is free and skips the reset launches when all is well)
+      self._reset_worlds(self.bad_wp)
+
+  def _reset_body(self) -> None:
+    self._reset_worlds(self.reset_mask_wp)
+
+  def _reset_worlds(self, mask: wp.array) -> None:
+    r = self.cfg.reset
+    mjw.reset_data(self.m, self.d, reset=mask)
+    wp.launch(
+      kernels.reset_worlds, dim=self.num_worlds,
+      inputs=[mask, self.world_terrain_wp, self.bank_pos, self.bank_half, self.bank_quat, self.bank_ground_z,
+              self.bank_start, self.bank_start_height, self.info.plane_geom, self.box_geoms, self.qpos_adr,
+              self.q_default, self.cfg.seed, r.base_height, r.xy_noise, r.yaw_noise, r.joint_noise,
+              r.base_vel_noise, self.reset_count],
+      outputs=[self.d.qpos, self.d.qvel, self.m.geom_size, self.m.geom_rbound, self.m.geom_aabb,
+               self.d.geom_xpos, self.d.geom_xmat, self.contact_count_wp, self.torques_wp],
+    )
+    mjw.kinematics(self.m, self.d)  # so poses read after a reset are those of the new state
+
+  def _update_contacts(self) -> None:
+    self.contact_count_wp.zero_()
+    wp.launch(
+      kernels.contact_flags, dim=self.d.naconmax,
+      inputs=[self.d.nacon, self.d.contact.geom, self.d.contact.worldid, self.d.contact.dist,
+              self.m.geom_bodyid, self.body_slot, self.num_terrain_geoms],
+      outputs=[self.contact_count_wp],
+    )
+
+  # ----------------------------------------------------------------- helpers
+  def body_index(self, name: str) -> int:
+    """Column of `name` in `contact_count`."""
+    return self.contact_bodies.index(name)
+
+  def health_summary(self) -> dict[str, int]:
+    """Cumulative counts of worlds reset for bad physics (synchronises; not for the step path)."""
+    c = self.bad_counts.cpu().tolist()
+    return {"nonfinite": c[0], "overflow": c[1], "exploded": c[2]}
+
+  def world_state_numpy(self, w: int) -> tuple[np.ndarray, np.ndarray]:
+    return self.qpos[w].cpu().numpy().astype(np.float64), self.qvel[w].cpu().numpy().astype(np.float64)
