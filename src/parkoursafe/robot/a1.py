@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.metadata
 import math
+import os
 from pathlib import Path
 
 import mujoco
@@ -33,7 +34,12 @@ ASSET_PATH = Path(__file__).resolve().parents[3] / "assets" / "a1.xml"
 
 
 def a1_urdf_path() -> Path:
-  """Path of the A1 URDF shipped by the example-robot-data wheel."""
+  """Path of the A1 URDF shipped by the example-robot-data wheel (or $PARKOURSAFE_A1_URDF)."""
+  override = os.environ.get("PARKOURSAFE_A1_URDF")
+  if override:
+    if not Path(override).is_file():
+      raise FileNotFoundError(f"PARKOURSAFE_A1_URDF points to a missing file: {override}")
+    return Path(override)
   try:
     dist = importlib.metadata.distribution("example-robot-data")
   except importlib.metadata.PackageNotFoundError:

@@ -216,6 +216,8 @@ class BatchedSim:
     """Resets the worlds where `mask` (N,) is True; optionally assigns them new terrains."""
     if mask.shape != (self.num_worlds,):
       raise ValueError(f"mask must have shape ({self.num_worlds},), got {tuple(mask.shape)}")
+    if not self._use_graphs and self.device == "cpu" and not bool(mask.any()):
+      return  # nothing to do; on CPU the check is free (a GPU graph runs the masked kernels)
     if terrain_ids is not None:
       self.world_terrain.copy_(torch.where(mask, terrain_ids.to(self.world_terrain.dtype), self.world_terrain))
     self._reset_mask_t.copy_(mask)
