@@ -22,7 +22,7 @@ physics:
   cone: pyramidal
   iterations: 10
   ls_iterations: 20
-  native_ccd: true
+  native_ccd: false
   ccd_iterations: 12
   nconmax: 48
   njmax: 256

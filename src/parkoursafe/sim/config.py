@@ -26,9 +26,10 @@ class PhysicsConfig:
   cone: str = choice("pyramidal", ("pyramidal", "elliptic"))
   iterations: int = bounded(10, 1, 1000)
   ls_iterations: int = bounded(20, 1, 1000)
-  # MuJoCo's native CCD routes box-box pairs through the general convex (GJK/EPA) path;
-  # off, box-box uses the primitive box_box routine, far cheaper to compile and run.
-  native_ccd: bool = True
+  # MuJoCo-Warp sends box-box pairs through its general convex path (GJK/EPA) unless native
+  # CCD is disabled; disabled, they use the primitive box_box routine, as CPU MuJoCo always
+  # does. benchmarks/README.md: off matches CPU MuJoCo best and runs faster.
+  native_ccd: bool = False
   ccd_iterations: int = bounded(12, 1, 200)
   nconmax: int = bounded(48, 1, 10000)  # contacts per world (pooled over all worlds)
   njmax: int = bounded(256, 1, 100000)  # constraint rows per world (hard limit)
