@@ -126,6 +126,19 @@ def test_masked_reset_leaves_other_worlds_bit_identical():
   assert not torch.equal(a.qpos[1], b.qpos[1])
 
 
+def test_resetting_world_0_keeps_the_other_worlds_contacts():
+  sim = BatchedSim(SimConfig(), TerrainArrays.flat(K), num_worlds=3, device="cpu")
+  run(sim, 40)
+  before = sim.contact_count.clone()
+  assert (before[1:].sum(dim=1) == 4).all()  # standing on four feet
+  sim.reset(torch.tensor([True, False, False]))
+  assert torch.equal(sim.contact_count[1:], before[1:])
+  assert int(sim.contact_count[0].sum()) == 0  # the respawned world is in the air
+  geoms = sim.d.contact.geom.numpy()[: int(sim.d.nacon.numpy()[0])]
+  worlds = sim.d.contact.worldid.numpy()[: len(geoms)]
+  assert not np.any((worlds == 0) & (geoms.max(axis=1) > 0)), "world 0 keeps stale contacts"
+
+
 def test_two_runs_with_one_seed_are_identical_and_seeds_differ():
   cfg = SimConfig(reset=ResetConfig(joint_noise=0.2, yaw_noise=0.5), seed=3)
   out = []

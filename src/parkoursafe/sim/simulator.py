@@ -130,6 +130,7 @@ class BatchedSim:
     self.bad_wp = wp.zeros(n, dtype=bool)
     self.bad_counts_wp = wp.zeros(3, dtype=int)
     self.reset_mask_wp = wp.zeros(n, dtype=bool)
+    self._nacon_saved = wp.zeros(1, dtype=int)
     self.reset_count = wp.zeros(n, dtype=int)
     self.world_terrain_wp = wp.zeros(n, dtype=int)
 
@@ -272,7 +273,13 @@ class BatchedSim:
 
   def _reset_worlds(self, mask: wp.array) -> None:
     r = self.cfg.reset
+    # mjw.reset_data zeroes the pooled contact count whenever world 0 is in the mask, which would
+    # hide every other world's contacts from the sensors until the next step. It clears the reset
+    # worlds' own contact entries first, so restoring the count is safe (the next collision pass
+    # recounts from zero anyway).
+    wp.copy(self._nacon_saved, self.d.nacon)
     mjw.reset_data(self.m, self.d, reset=mask)
+    wp.copy(self.d.nacon, self._nacon_saved)
     wp.launch(
       kernels.reset_worlds, dim=self.num_worlds,
       inputs=[mask, self.world_terrain_wp, self.bank_pos, self.bank_half, self.bank_quat, self.bank_ground_z,

@@ -1,0 +1,52 @@
+"""What every training script shares: run folders, resume, config snapshots, device choice."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import json
+import shutil
+from pathlib import Path
+
+from parkoursafe.config import to_dict
+
+
+def add_common_args(ap: argparse.ArgumentParser, default_config: str, default_root: str) -> None:
+  ap.add_argument("--config", default=default_config, help="YAML training config")
+  ap.add_argument("--device", default="auto", help="cpu | cuda | cuda:N | auto (GPU when there is one)")
+  ap.add_argument("--max-minutes", type=float, default=None, help="stop cleanly after this wall-clock budget")
+  ap.add_argument("--resume", default=None, help="run folder (or checkpoint file) to continue")
+  ap.add_argument("--iterations", type=int, default=None, help="total iterations of the run (overrides the config)")
+  ap.add_argument("--num-envs", type=int, default=None, help="override the number of parallel worlds")
+  ap.add_argument("--run-root", default=default_root, help="where new run folders are created")
+  ap.add_argument("--name", default=None, help="run folder name (default: a timestamp)")
+
+
+def run_folder(args) -> Path:
+  """The folder of this run: the resumed one, or a new one under --run-root."""
+  if args.resume:
+    p = Path(args.resume)
+    if not p.exists():
+      raise FileNotFoundError(f"--resume: no such run folder or checkpoint: {p}")
+    return p.parent if p.is_file() else p
+  name = args.name or datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+  p = Path(args.run_root) / name
+  if p.exists() and any(p.glob("model_*.pt")):
+    raise FileExistsError(f"{p} already holds checkpoints: pass --resume {p} or another --name")
+  p.mkdir(parents=True, exist_ok=True)
+  return p
+
+
+def snapshot_config(run_dir: Path, config_path: str, cfg) -> None:
+  """Keeps the YAML as given and the fully resolved config beside the checkpoints."""
+  target = run_dir / "config.yaml"
+  if not target.exists():
+    shutil.copyfile(config_path, target)
+  (run_dir / "config_resolved.json").write_text(json.dumps(to_dict(cfg), indent=2, default=str))
+
+
+def override_num_envs(cfg, num_envs: int | None):
+  if num_envs is None:
+    return cfg
+  return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, num_envs=num_envs))
