@@ -8,7 +8,7 @@
       <geom name="trunk_collision" size="0.1335 0.097 0.057" type="box" conaffinity="0" group="1"/>
       <site name="camera_mount" size="0.01" pos="0.27 0 0.03"/>
       <site name="imu" size="0.01"/>
-      <camera name="depth" quat="-0.5 -0.5 0.5 0.5" pos="0.27 0 0.03" fovy="58"/>
+      <camera name="depth" quat="-0.5 -0.5 0.5 0.5" pos="0.27 0 0.03" fovy="56.5"/>
       <body name="imu_link">
         <inertial pos="0 0 0" mass="0.001" diaginertia="0.0001 0.0001 0.0001"/>
       </body>

@@ -5,7 +5,7 @@ robot:
   armature: 0.0
   camera_pos: [0.27, 0.0, 0.03]
   camera_pitch_deg: 0.0
-  camera_fovy_deg: 58.0
+  camera_fovy_deg: 56.5
   hip_default: 0.1
   thigh_front_default: 0.8
   thigh_rear_default: 1.0

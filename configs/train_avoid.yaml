@@ -60,4 +60,5 @@ train:
     safety_cfg:
       cost_gamma: 0.99
       cost_lam: 0.95
+      cost_advantage_normalization: center   # OmniSafe: no unit-variance noise when an iteration has no cost
       lagrangian: {init: 0.001, lr: 0.035, cost_limit: 25.0}

@@ -83,6 +83,13 @@ class AvoidEnv(NavigationEnv):
     if self._sensors_ready:
       self.term_sums.masked_fill_(mask[:, None], 0.0)
 
+  def _extra_state(self) -> dict:
+    self._ensure_sensors()
+    return {"term_sums": self.term_sums.clone()}
+
+  def _load_extra_state(self, state: dict) -> None:
+    self.term_sums.copy_(state["term_sums"])
+
   # ------------------------------------------------------------------ observations
   def _observations(self):
     self._ensure_sensors()

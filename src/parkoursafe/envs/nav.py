@@ -118,7 +118,7 @@ class NavigationEnv(VecEnv):
       terminated |= self.trunk_contact()
     if t.stall_terminate_s > 0:
       terminated |= (self.stall_time > t.stall_terminate_s) & (self.d_goal > t.goal_reached_radius)
-    time_out = (self.time_left <= 0.0) & ~terminated
+    time_out = (self.time_left < 0.5 * self.dt) & ~terminated  # float-safe "no time left"
     return terminated, time_out
 
   def trunk_contact(self) -> torch.Tensor:
@@ -189,6 +189,33 @@ class NavigationEnv(VecEnv):
 
   def _on_reset(self, mask: torch.Tensor) -> None:
     """Hook for subclasses (sensor buffers, reward state)."""
+
+  # ------------------------------------------------------------------ save / restore
+  _STATE_BUFFERS = ("episode_length_buf", "episode_time", "time_left", "goal_xy", "goal_heading", "stall_time",
+                    "actions", "prev_actions", "prev_actions2", "prev_joint_vel", "level", "_start_xy")
+
+  def state_dict(self) -> dict:
+    """The simulator, every episode buffer, the RNG and the current observations: a resumed
+    run continues exactly where the saved one was (bit-for-bit on CPU)."""
+    return {"sim": self.sim.state_dict(), "buffers": {k: getattr(self, k).clone() for k in self._STATE_BUFFERS},
+            "generator": self.gen.get_state(), "obs": {k: v.clone() for k, v in self._obs.items()},
+            **self._extra_state()}
+
+  def load_state_dict(self, state: dict) -> None:
+    self.sim.load_state_dict(state["sim"])
+    for k in self._STATE_BUFFERS:
+      getattr(self, k).copy_(state["buffers"][k])
+    self.gen.set_state(state["generator"].cpu())
+    self._update_state()
+    self._after_physics()
+    self._load_extra_state(state)
+    self._obs = self._obs_dict(**{k: v.to(self.device) for k, v in state["obs"].items()})
+
+  def _extra_state(self) -> dict:
+    return {}
+
+  def _load_extra_state(self, state: dict) -> None:
+    pass
 
   # ------------------------------------------------------------------ subclass API
   def _observations(self) -> TensorDict:

@@ -62,7 +62,8 @@ class RobotConfig:
   armature: float = bounded(0.0, 0.0, 1.0)  # reflected rotor inertia per joint (kg m^2)
   camera_pos: tuple[float, float, float] = (0.27, 0.0, 0.03)  # mount on the trunk (m)
   camera_pitch_deg: float = bounded(0.0, -90.0, 90.0)  # nominal pitch, positive looks down
-  camera_fovy_deg: float = bounded(58.0, 1.0, 170.0)
+  # vertical FOV of the 106 x 60 depth image with Extreme Parkour's 87 deg horizontal FOV
+  camera_fovy_deg: float = bounded(56.5, 1.0, 170.0)
   # default standing pose (Extreme Parkour): hips +-0.1 (left +), thighs 0.8/1.0, calves -1.5
   hip_default: float = bounded(0.1, -0.8, 0.8)
   thigh_front_default: float = bounded(0.8, -1.0, 4.1)

@@ -13,6 +13,19 @@ from parkoursafe.config import bounded, choice
 DEPTH_BACKENDS = ("warp", "mjw_rays", "mjw_render")
 
 
+def _in_range(obj, *names: str) -> bool:
+  """Whether these fields hold values inside their declared ranges. Cross-field checks run only
+  then, so an out-of-range value is reported by the loader under its own key."""
+  fields = {f.name: f for f in dataclasses.fields(obj)}
+  for name in names:
+    lo, hi = fields[name].metadata.get("range", (None, None))
+    value = getattr(obj, name)
+    for v in value if isinstance(value, (tuple, list)) else (value,):
+      if not isinstance(v, (int, float)) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        return False
+  return True
+
+
 @dataclasses.dataclass(frozen=True)
 class DepthCameraConfig:
   """Pinhole planar depth from the trunk camera, processed like Extreme Parkour.
@@ -45,6 +58,8 @@ class DepthCameraConfig:
   seed: int = bounded(0, 0, 2**31 - 1)
 
   def __post_init__(self):
+    if not _in_range(self, "crop", "width", "height", "near", "far", "pitch_offset_deg") or len(self.crop) != 4:
+      return
     left, right, top, bottom = self.crop
     if left + right >= self.width:
       raise ValueError(f"crop: left + right = {left + right} leaves no column of width = {self.width}")
@@ -80,6 +95,8 @@ class RayFanConfig:
   origin_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
   def __post_init__(self):
+    if not _in_range(self, "min_range", "max_range"):
+      return
     if self.min_range >= self.max_range:
       raise ValueError(f"min_range = {self.min_range} must be < max_range = {self.max_range}")
     if self.min_range <= 0.0:

@@ -88,6 +88,56 @@ def quat_wxyz_to_mat(q: wp.vec4) -> wp.mat33:
   )
 
 
+@wp.func
+def write_terrain(
+  w: int,
+  b: int,
+  bank_pos: wp.array2d[wp.vec3],
+  bank_half: wp.array2d[wp.vec3],
+  bank_quat: wp.array2d[wp.vec4],
+  bank_ground_z: wp.array[float],
+  plane_geom: int,
+  box_geoms: wp.array[int],
+  geom_size: wp.array2d[wp.vec3],
+  geom_rbound: wp.array2d[float],
+  geom_aabb: wp.array3d[wp.vec3],
+  geom_xpos: wp.array2d[wp.vec3],
+  geom_xmat: wp.array2d[wp.mat33],
+):
+  """World w gets terrain b: the plane height and the K box slots (sizes, bounds, poses)."""
+  geom_xpos[w, plane_geom] = wp.vec3(0.0, 0.0, bank_ground_z[b])
+  geom_xmat[w, plane_geom] = wp.identity(n=3, dtype=float)
+  for k in range(box_geoms.shape[0]):
+    g = box_geoms[k]
+    half = bank_half[b, k]
+    geom_size[w, g] = half
+    geom_rbound[w, g] = wp.length(half)
+    geom_aabb[w, g, 0] = wp.vec3(0.0)
+    geom_aabb[w, g, 1] = half
+    geom_xpos[w, g] = bank_pos[b, k]
+    geom_xmat[w, g] = quat_wxyz_to_mat(bank_quat[b, k])
+
+
+@wp.kernel
+def apply_terrain(
+  world_terrain: wp.array[int],
+  bank_pos: wp.array2d[wp.vec3],
+  bank_half: wp.array2d[wp.vec3],
+  bank_quat: wp.array2d[wp.vec4],
+  bank_ground_z: wp.array[float],
+  plane_geom: int,
+  box_geoms: wp.array[int],
+  geom_size: wp.array2d[wp.vec3],
+  geom_rbound: wp.array2d[float],
+  geom_aabb: wp.array3d[wp.vec3],
+  geom_xpos: wp.array2d[wp.vec3],
+  geom_xmat: wp.array2d[wp.mat33],
+):
+  w = wp.tid()
+  write_terrain(w, world_terrain[w], bank_pos, bank_half, bank_quat, bank_ground_z, plane_geom, box_geoms,
+                geom_size, geom_rbound, geom_aabb, geom_xpos, geom_xmat)
+
+
 @wp.kernel
 def reset_worlds(
   mask: wp.array[bool],
@@ -136,18 +186,8 @@ def reset_worlds(
   reset_count[w] = count + 1
   rng = wp.rand_init(seed + 7919 * count, w)
 
-  # terrain: plane height and the K box slots of terrain b
-  geom_xpos[w, plane_geom] = wp.vec3(0.0, 0.0, bank_ground_z[b])
-  geom_xmat[w, plane_geom] = wp.identity(n=3, dtype=float)
-  for k in range(box_geoms.shape[0]):
-    g = box_geoms[k]
-    half = bank_half[b, k]
-    geom_size[w, g] = half
-    geom_rbound[w, g] = wp.length(half)
-    geom_aabb[w, g, 0] = wp.vec3(0.0)
-    geom_aabb[w, g, 1] = half
-    geom_xpos[w, g] = bank_pos[b, k]
-    geom_xmat[w, g] = quat_wxyz_to_mat(bank_quat[b, k])
+  write_terrain(w, b, bank_pos, bank_half, bank_quat, bank_ground_z, plane_geom, box_geoms,
+                geom_size, geom_rbound, geom_aabb, geom_xpos, geom_xmat)
 
   # robot: free joint at the terrain's start pose, joints at the default pose (+ noise)
   start = bank_start[b]

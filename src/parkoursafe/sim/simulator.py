@@ -243,7 +243,8 @@ class BatchedSim:
         finally:
           if gc_enabled:
             gc.enable()
-        graph = self._graphs[name] = cap.graph
+        self._graphs[name] = cap.graph
+        return  # the eager warm-up call already did this call's work; capture only records
       wp.capture_launch(graph)
 
   def _step_body(self) -> None:
@@ -299,6 +300,34 @@ class BatchedSim:
               self.m.geom_bodyid, self.body_slot, self.num_terrain_geoms],
       outputs=[self.contact_count_wp],
     )
+
+  # ----------------------------------------------------------------- state save / restore
+  def state_dict(self) -> dict[str, torch.Tensor]:
+    """Everything the next steps depend on (for bit-exact resumes on CPU)."""
+    t = wp.to_torch
+    return {"qpos": self.qpos.clone(), "qvel": self.qvel.clone(), "qacc_warmstart": t(self.d.qacc_warmstart).clone(),
+            "world_terrain": self.world_terrain.clone(), "reset_count": t(self.reset_count).clone(),
+            "kp_scale": self.kp_scale.clone(), "kd_scale": self.kd_scale.clone(), "bad_counts": self.bad_counts.clone()}
+
+  def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+    t = wp.to_torch
+    targets = {"qpos": self.qpos, "qvel": self.qvel, "qacc_warmstart": t(self.d.qacc_warmstart),
+               "world_terrain": self.world_terrain, "reset_count": t(self.reset_count), "kp_scale": self.kp_scale,
+               "kd_scale": self.kd_scale, "bad_counts": self.bad_counts}
+    for key, dst in targets.items():
+      if key not in state:
+        raise KeyError(f"simulator state lacks '{key}'")
+      if tuple(state[key].shape) != tuple(dst.shape):
+        raise ValueError(f"simulator state '{key}' has shape {tuple(state[key].shape)}, expected {tuple(dst.shape)}")
+      dst.copy_(state[key])
+    if int(self.world_terrain.min()) < 0 or int(self.world_terrain.max()) >= self.num_terrains:
+      raise ValueError("simulator state refers to terrains outside this bank")
+    with self._scope():
+      wp.launch(kernels.apply_terrain, dim=self.num_worlds,
+                inputs=[self.world_terrain_wp, self.bank_pos, self.bank_half, self.bank_quat, self.bank_ground_z,
+                        self.info.plane_geom, self.box_geoms],
+                outputs=[self.m.geom_size, self.m.geom_rbound, self.m.geom_aabb, self.d.geom_xpos, self.d.geom_xmat])
+      mjw.kinematics(self.m, self.d)
 
   # ----------------------------------------------------------------- helpers
   def body_index(self, name: str) -> int:

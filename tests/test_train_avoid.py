@@ -1,0 +1,75 @@
+"""scripts/train_avoid.py end to end on CPU: trains, checkpoints, exports, resumes exactly."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_script():
+  spec = importlib.util.spec_from_file_location("train_avoid", ROOT / "scripts" / "train_avoid.py")
+  mod = importlib.util.module_from_spec(spec)
+  sys.modules["train_avoid"] = mod  # dataclasses look their module up there
+  spec.loader.exec_module(mod)
+  return mod
+
+
+@pytest.fixture(scope="module")
+def small_config(tmp_path_factory):
+  cfg = yaml.safe_load((ROOT / "configs" / "train_avoid.yaml").read_text())
+  cfg["env"]["num_envs"] = 4
+  cfg["env"]["terrain"]["num_variants"] = 4
+  cfg["train"]["num_steps_per_env"] = 8
+  cfg["train"]["save_interval"] = 1
+  cfg["train"]["print_progress"] = False
+  for net in ("actor", "critic", "cost_critic"):
+    cfg["train"][net]["hidden_dims"] = [32, 32]
+  path = tmp_path_factory.mktemp("cfg") / "train_avoid_small.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  return path
+
+
+def run(mod, *args):
+  return mod.main([*map(str, args)])
+
+
+def test_train_checkpoint_export_and_exact_resume(small_config, tmp_path):
+  mod = load_script()
+  common = ["--config", small_config, "--device", "cpu", "--run-root", tmp_path]
+  straight = run(mod, *common, "--name", "straight", "--iterations", 4)
+  assert straight["total_iterations"] == 4
+  run_dir = Path(straight["run_dir"])
+  assert (run_dir / "model_4.pt").exists() and (run_dir / "exported" / "policy.pt").exists()
+  assert list(run_dir.glob("events.out.tfevents.*")), "no TensorBoard log"
+  assert (run_dir / "config.yaml").exists() and (run_dir / "config_resolved.json").exists()
+
+  half = run(mod, *common, "--name", "chained", "--iterations", 2)
+  assert half["total_iterations"] == 2
+  resumed = run(mod, *common, "--resume", half["run_dir"], "--iterations", 4)
+  assert resumed["iterations_done"] == 2 and resumed["total_iterations"] == 4
+  a = torch.load(run_dir / "model_4.pt", weights_only=False)
+  b = torch.load(Path(half["run_dir"]) / "model_4.pt", weights_only=False)
+  for key in a["actor_state_dict"] if "actor_state_dict" in a else a["actor"]:
+    sa = a["actor_state_dict"] if "actor_state_dict" in a else a["actor"]
+    sb = b["actor_state_dict"] if "actor_state_dict" in b else b["actor"]
+    assert torch.equal(sa[key], sb[key]), f"resumed run differs from the straight run in {key}"
+
+  # the exported TorchScript actor runs on an observation of the right size
+  policy = torch.jit.load(str(run_dir / "exported" / "policy.pt"))
+  assert policy(torch.zeros(1, 57)).shape == (1, 12)
+
+
+def test_bad_resume_and_existing_run_fail_loudly(small_config, tmp_path):
+  mod = load_script()
+  with pytest.raises(FileNotFoundError):
+    run(mod, "--config", small_config, "--device", "cpu", "--resume", tmp_path / "nope")
+  bad = tmp_path / "bad"
+  bad.mkdir()
+  (bad / "model_3.pt").write_bytes(b"not a checkpoint")
+  with pytest.raises(Exception, match="(?i)checkpoint"):
+    run(mod, "--config", small_config, "--device", "cpu", "--resume", bad, "--iterations", 4)
