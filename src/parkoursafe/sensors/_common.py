@@ -1,11 +1,10 @@
-"""Shared plumbing of the sensors: the terrain layout check and CUDA-graph recording."""
+"""Shared plumbing of the sensors: the terrain layout check; CUDA graphs come from the simulator."""
 
 from __future__ import annotations
 
-import gc
-
 import numpy as np
-import warp as wp
+
+from parkoursafe.sim.graphs import GraphRunner  # noqa: F401  (re-exported for the sensors)
 
 
 def terrain_box_count(sim) -> int:
@@ -19,38 +18,3 @@ def terrain_box_count(sim) -> int:
   if np.any(body != 0):
     raise RuntimeError("sensors expect the terrain geoms to belong to the world body")
   return k
-
-
-class GraphRunner:
-  """Runs a launch sequence directly, or on CUDA records it once into a graph and replays it.
-
-  The first call of each sequence runs it eagerly (compiling and loading the kernels, which a
-  capture may not do) and records it without running it again, so every call has exactly one
-  effect. Sequences must read changing values (counters, masks) from device arrays.
-  """
-
-  def __init__(self, device: str, enabled: bool):
-    self.device = device
-    self.enabled = bool(enabled) and device.startswith("cuda")
-    self.graphs: dict[str, wp.Graph] = {}
-
-  def run(self, name: str, body) -> None:
-    with wp.ScopedDevice(self.device):
-      if not self.enabled:
-        body()
-        return
-      graph = self.graphs.get(name)
-      if graph is not None:
-        wp.capture_launch(graph)
-        return
-      body()
-      wp.synchronize_device()
-      gc_enabled = gc.isenabled()
-      gc.disable()  # stale finalisers during capture corrupt graphs (seen in mjlab)
-      try:
-        with wp.ScopedCapture() as cap:
-          body()
-      finally:
-        if gc_enabled:
-          gc.enable()
-      self.graphs[name] = cap.graph

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import gc
-import time
 
 import mujoco
 import mujoco_warp as mjw
@@ -27,6 +25,7 @@ import warp as wp
 from parkoursafe.robot.a1 import JOINT_NAMES, a1_limits, default_joint_pos
 from parkoursafe.sim import kernels
 from parkoursafe.sim.config import SimConfig
+from parkoursafe.sim.graphs import GraphRunner
 from parkoursafe.sim.scene import SceneInfo, build_scene
 
 
@@ -92,9 +91,8 @@ class BatchedSim:
     self.mj_model, self.info = build_scene(cfg, terrain.max_boxes)
     self.limits = a1_limits()
     self.physics_steps = 0
-    self._graphs: dict[str, wp.Graph] = {}
-    self._use_graphs = cfg.graph_capture and self.device.startswith("cuda")
-    self.compile_seconds = 0.0
+    self._graph_runner = GraphRunner(self.device, cfg.graph_capture)
+    self._use_graphs = self._graph_runner.enabled
 
     with self._scope():
       self._build(terrain)
@@ -225,27 +223,12 @@ class BatchedSim:
     self._run("reset", self._reset_body)
 
   def _run(self, name: str, body) -> None:
-    with self._scope():
-      if not self._use_graphs:
-        body()
-        return
-      graph = self._graphs.get(name)
-      if graph is None:
-        t0 = time.perf_counter()
-        body()  # first call compiles and loads every kernel; capture may not do that
-        wp.synchronize_device()
-        self.compile_seconds += time.perf_counter() - t0
-        gc_enabled = gc.isenabled()
-        gc.disable()  # stale finalisers during capture corrupt graphs (seen in mjlab)
-        try:
-          with wp.ScopedCapture() as cap:
-            body()
-        finally:
-          if gc_enabled:
-            gc.enable()
-        self._graphs[name] = cap.graph
-        return  # the eager warm-up call already did this call's work; capture only records
-      wp.capture_launch(graph)
+    self._graph_runner.run(name, body)
+
+  @property
+  def compile_seconds(self) -> float:
+    """Time of the eager first calls that compiled and loaded the kernels (CUDA graphs only)."""
+    return self._graph_runner.first_call_seconds
 
   def _step_body(self) -> None:
     p, pd = self.cfg.physics, self.cfg.pd
