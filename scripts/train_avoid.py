@@ -20,6 +20,7 @@ from typing import Any
 from parkoursafe.config import load
 from parkoursafe.config import bounded
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
+from parkoursafe.eval.avoid_eval import collect_episodes, file_sha256, format_markdown, summarize
 from parkoursafe.rl import PPOLagrangianRunner, find_latest_checkpoint
 from parkoursafe.sim.simulator import resolve_device
 from parkoursafe.train_common import add_common_args, override_num_envs, run_folder, snapshot_config
@@ -37,10 +38,16 @@ class TrainAvoidConfig:
 def main(argv=None) -> dict:
   ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
   add_common_args(ap, "configs/train_avoid.yaml", "runs/avoid")
+  ap.add_argument("--eval-episodes", type=int, default=0, help="evaluate the exported policy on this many episodes")
+  ap.add_argument("--eval-only", action="store_true", help="with --resume: only evaluate the run's exported policy")
   args = ap.parse_args(argv)
   cfg = override_num_envs(load(TrainAvoidConfig, args.config), args.num_envs)
   device = resolve_device(args.device)
   run_dir = run_folder(args)
+  if args.eval_only:
+    if not args.resume:
+      raise ValueError("--eval-only needs --resume RUN")
+    return evaluate(run_dir, cfg, device, args.eval_episodes or 100)
   snapshot_config(run_dir, args.config, cfg)
 
   env = AvoidEnv(cfg.env, device=device)
@@ -63,7 +70,32 @@ def main(argv=None) -> dict:
   }
   (run_dir / "last_run.json").write_text(json.dumps(result, indent=2))
   print(json.dumps(result), flush=True)
+  if args.eval_episodes:
+    result["eval"] = evaluate(run_dir, cfg, device, args.eval_episodes)
   return result
+
+
+EVAL_SEED = 12345  # evaluation worlds never share the training seed
+
+
+def evaluate(run_dir: Path, cfg: TrainAvoidConfig, device: str, episodes: int) -> dict:
+  """Deterministic rollouts of the exported actor on fresh avoid tracks -> eval.json / eval.md."""
+  import torch
+
+  policy_path = run_dir / "exported" / "policy.pt"
+  if not policy_path.is_file():
+    raise FileNotFoundError(f"no exported policy at {policy_path}: train first")
+  policy = torch.jit.load(str(policy_path), map_location=device)
+  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes))
+  env = AvoidEnv(env_cfg, device=device)
+  summary = summarize(collect_episodes(env, policy, episodes))
+  summary.update({"policy": str(policy_path), "policy_sha256": file_sha256(policy_path), "seed": EVAL_SEED,
+                  "device": device, "num_envs": env.num_envs, "cost_limit": cfg.train.get("algorithm", {})
+                  .get("safety_cfg", {}).get("lagrangian", {}).get("cost_limit")})
+  (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
+  (run_dir / "eval.md").write_text(format_markdown(summary, f"avoid policy, {run_dir.name}"))
+  print(format_markdown(summary, f"avoid policy, {run_dir.name}"), flush=True)
+  return summary
 
 
 if __name__ == "__main__":

@@ -59,6 +59,11 @@ def test_train_checkpoint_export_and_exact_resume(small_config, tmp_path):
     sb = b["actor_state_dict"] if "actor_state_dict" in b else b["actor"]
     assert torch.equal(sa[key], sb[key]), f"resumed run differs from the straight run in {key}"
 
+  # evaluation of the exported policy: every metric with its CI and the episode count
+  ev = run(mod, *common, "--resume", run_dir, "--eval-only", "--eval-episodes", 3)
+  assert ev["episodes"] == 3 and len(ev["success_rate"]) == 3 and len(ev["policy_sha256"]) == 64
+  assert (run_dir / "eval.json").exists() and "95 %" in (run_dir / "eval.md").read_text()
+
   # the exported TorchScript actor runs on an observation of the right size
   policy = torch.jit.load(str(run_dir / "exported" / "policy.pt"))
   assert policy(torch.zeros(1, 57)).shape == (1, 12)

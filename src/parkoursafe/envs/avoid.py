@@ -83,6 +83,9 @@ class AvoidEnv(NavigationEnv):
     if self._sensors_ready:
       self.term_sums.masked_fill_(mask[:, None], 0.0)
 
+  def _episode_end_extra(self) -> dict:
+    return {"cost": self.term_sums[:, -2].clone(), "collided": self.term_sums[:, -1] > 0}
+
   def _extra_state(self) -> dict:
     self._ensure_sensors()
     return {"term_sums": self.term_sums.clone()}

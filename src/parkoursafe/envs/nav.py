@@ -74,6 +74,7 @@ class NavigationEnv(VecEnv):
     self.goal_xy = torch.zeros(n, 2, device=dev)
     self.goal_heading = torch.zeros(n, device=dev)
     self.stall_time = torch.zeros(n, device=dev)
+    self.reached_at = torch.full((n,), -1.0, device=dev)  # first time within goal_reached_radius
     self.actions = torch.zeros(n, 12, device=dev)
     self.prev_actions = torch.zeros(n, 12, device=dev)
     self.prev_actions2 = torch.zeros(n, 12, device=dev)
@@ -141,6 +142,8 @@ class NavigationEnv(VecEnv):
     self.time_left -= self.dt
     self._update_state()
     self._after_physics()
+    first = (self.reached_at < 0) & (self.d_goal < self.task.goal_reached_radius)
+    self.reached_at = torch.where(first, self.episode_time, self.reached_at)
     planar_speed = torch.linalg.norm(self.base_lin_vel[:, :2], dim=1)
     self.stall_time = torch.where(planar_speed < self.task.stall_speed, self.stall_time + self.dt, 0.0)
     terminated, time_out = self._terminations()
@@ -156,11 +159,19 @@ class NavigationEnv(VecEnv):
     return self._obs, rew, dones, self.extras
 
   def _episode_end_info(self, dones, terminated, time_out) -> dict:
-    """Per-world outcome of the episodes ending now (used by evaluation and curricula)."""
+    """Per-world outcome of the episodes ending now (used by evaluation and curricula).
+
+    `success` is the paper's: the goal reached and held to the end, with no fall or other failure
+    termination; `reached_at` the first time the robot came within goal_reached_radius (-1: never)."""
+    at_goal = self.d_goal < self.task.goal_reached_radius
     return {"done": dones.clone(), "terminated": terminated.clone(), "time_out": time_out.clone(),
-            "reached": dones & (self.d_goal < self.task.goal_reached_radius),
+            "success": dones & time_out & at_goal, "reached_at": self.reached_at.clone(),
             "progress": torch.linalg.norm(self.base_pos[:, :2] - self._start_xy, dim=1),
-            "episode_time": self.episode_time.clone(), "level": self.level.clone()}
+            "episode_time": self.episode_time.clone(), "level": self.level.clone(),
+            "terrain": self.sim.world_terrain.clone(), **self._episode_end_extra()}
+
+  def _episode_end_extra(self) -> dict:
+    return {}
 
   def _after_physics(self) -> None:
     """Hook for sensors that must see the post-step (or post-reset) state."""
@@ -177,6 +188,7 @@ class NavigationEnv(VecEnv):
     self.episode_time = torch.where(m, 0.0, self.episode_time)
     self.episode_length_buf = torch.where(m, 0, self.episode_length_buf)
     self.stall_time = torch.where(m, 0.0, self.stall_time)
+    self.reached_at = torch.where(m, -1.0, self.reached_at)
     self.goal_xy = torch.where(m[:, None], self.bank_goal[terrain], self.goal_xy)
     heading = t.heading_target_range * (2 * torch.rand(n, device=self.device, generator=self.gen) - 1)
     self.goal_heading = torch.where(m, heading, self.goal_heading)
@@ -191,7 +203,7 @@ class NavigationEnv(VecEnv):
     """Hook for subclasses (sensor buffers, reward state)."""
 
   # ------------------------------------------------------------------ save / restore
-  _STATE_BUFFERS = ("episode_length_buf", "episode_time", "time_left", "goal_xy", "goal_heading", "stall_time",
+  _STATE_BUFFERS = ("episode_length_buf", "episode_time", "time_left", "goal_xy", "goal_heading", "stall_time", "reached_at",
                     "actions", "prev_actions", "prev_actions2", "prev_joint_vel", "level", "_start_xy")
 
   def state_dict(self) -> dict:

@@ -61,3 +61,6 @@ class SimConfig:
   health: HealthConfig = dataclasses.field(default_factory=HealthConfig)
   graph_capture: bool = True  # CUDA only; CPU always launches kernels directly
   seed: int = bounded(0, 0, 2**31 - 1)
+  # extra mjw.Model fields given one copy per world (put_model batch_sizes), e.g. body_mass,
+  # body_ipos, geom_friction for domain randomisation; the task writes them per world
+  batched_model_fields: tuple[str, ...] = ()

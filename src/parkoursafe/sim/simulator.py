@@ -108,7 +108,7 @@ class BatchedSim:
     n, info, mjm = self.num_worlds, self.info, self.mj_model
     if not np.array_equal(info.joint_qpos_adr, np.arange(7, 19)) or not np.array_equal(info.joint_dof_adr, np.arange(6, 18)):
       raise RuntimeError("expected the 12 joints right after the free joint, in JOINT_NAMES order")
-    batched = {"geom_size": n, "geom_rbound": n, "geom_aabb": n}
+    batched = {"geom_size": n, "geom_rbound": n, "geom_aabb": n, **{f: n for f in self.cfg.batched_model_fields}}
     self.m = mjw.put_model(mjm, batch_sizes=batched)
     self.m.opt.warn_overflow = 0  # reported per world by the health check instead of printed
     p = self.cfg.physics
