@@ -21,6 +21,9 @@ from parkoursafe.config import load
 from parkoursafe.config import bounded
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
 from parkoursafe.eval.avoid_eval import collect_episodes, file_sha256, format_markdown, summarize
+from parkoursafe.eval.plots import plot_curves, read_scalars
+
+CURVE_TAGS = ("Train/mean_reward", "Safety/episode_cost", "Safety/lambda", "/episode/reached_goal", "/episode/collided")
 from parkoursafe.rl import PPOLagrangianRunner, find_latest_checkpoint
 from parkoursafe.sim.simulator import resolve_device
 from parkoursafe.train_common import add_common_args, override_num_envs, run_folder, snapshot_config
@@ -68,6 +71,9 @@ def main(argv=None) -> dict:
     "exported_policy": str(summary.exported_policy), "env_steps": summary.iterations_done * env.num_envs
     * int(cfg.train.get("num_steps_per_env", 0)),
   }
+  curves = read_scalars(run_dir, list(CURVE_TAGS))
+  if curves:
+    result["training_curve"] = str(plot_curves(curves, run_dir / "training_curve.png"))
   (run_dir / "last_run.json").write_text(json.dumps(result, indent=2))
   print(json.dumps(result), flush=True)
   if args.eval_episodes:

@@ -47,6 +47,12 @@ def test_train_checkpoint_export_and_exact_resume(small_config, tmp_path):
   assert (run_dir / "model_4.pt").exists() and (run_dir / "exported" / "policy.pt").exists()
   assert list(run_dir.glob("events.out.tfevents.*")), "no TensorBoard log"
   assert (run_dir / "config.yaml").exists() and (run_dir / "config_resolved.json").exists()
+  from parkoursafe.sensors.viz import read_png
+
+  curve = read_png(run_dir / "training_curve.png")
+  assert curve.ndim == 3 and curve.shape[0] > 100 and (curve < 255).any()
+  rows = (run_dir / "training_curve.csv").read_text().splitlines()
+  assert rows[0] == "tag,iteration,value" and sum(r.startswith("Safety/lambda,") for r in rows) == 4
 
   half = run(mod, *common, "--name", "chained", "--iterations", 2)
   assert half["total_iterations"] == 2

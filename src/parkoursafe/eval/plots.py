@@ -1,0 +1,94 @@
+"""Dependency-free PNG plots: training curves read from TensorBoard event files.
+
+A tiny 3x5 bitmap font labels each panel with its tag and the y range, so the PNG can be read
+without the CSV that is written beside it.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from parkoursafe.sensors.viz import write_png
+
+_FONT = {  # 3x5 glyphs, rows top to bottom, 3 bits each
+  "0": "111101101101111", "1": "010110010010111", "2": "111001111100111", "3": "111001111001111",
+  "4": "101101111001001", "5": "111100111001111", "6": "111100111101111", "7": "111001010010010",
+  "8": "111101111101111", "9": "111101111001111", "-": "000000111000000", ".": "000000000000010",
+  "+": "000010111010000", " ": "000000000000000", "/": "001001010100100",
+  "_": "000000000000111", ":": "000010000010000",
+  "a": "010101111101101", "b": "110101110101110", "c": "011100100100011", "d": "110101101101110", "e": "111100110100111",
+  "f": "111100110100100", "g": "011100101101011", "h": "101101111101101", "i": "111010010010111", "j": "001001001101010",
+  "k": "101101110101101", "l": "100100100100111", "m": "101111111101101", "n": "110101101101101", "o": "010101101101010",
+  "p": "110101110100100", "q": "010101101110011", "r": "110101110101101", "s": "011100010001110", "t": "111010010010010",
+  "u": "101101101101111", "v": "101101101101010", "w": "101101111111101", "x": "101101010101101", "y": "101101010010010",
+  "z": "111001010100111",
+}
+
+
+def _text(img: np.ndarray, x: int, y: int, s: str, color, scale: int = 2) -> None:
+  for ch in s.lower():
+    glyph = _FONT.get(ch, _FONT[" "])
+    bits = np.array([int(b) for b in glyph], dtype=bool).reshape(5, 3)
+    block = np.kron(bits, np.ones((scale, scale), dtype=bool))
+    h, w = block.shape
+    if y + h <= img.shape[0] and x + w <= img.shape[1]:
+      img[y:y + h, x:x + w][block] = color
+    x += 4 * scale
+
+
+def _line(img, x0, y0, x1, y1, color) -> None:
+  n = int(max(abs(x1 - x0), abs(y1 - y0))) + 1
+  xs = np.linspace(x0, x1, n).round().astype(int)
+  ys = np.linspace(y0, y1, n).round().astype(int)
+  ok = (xs >= 0) & (xs < img.shape[1]) & (ys >= 0) & (ys < img.shape[0])
+  img[ys[ok], xs[ok]] = color
+
+
+def read_scalars(event_dir: str | Path, tags: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+  from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+  acc = EventAccumulator(str(event_dir), size_guidance={"scalars": 0})
+  acc.Reload()
+  have = set(acc.Tags()["scalars"])
+  out = {}
+  for tag in tags:
+    if tag in have:
+      ev = acc.Scalars(tag)
+      out[tag] = (np.array([e.step for e in ev]), np.array([e.value for e in ev], dtype=np.float64))
+  return out
+
+
+def plot_curves(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Path, width: int = 520,
+                panel_height: int = 150) -> Path:
+  """One panel per curve (x: iteration), stacked; also writes `path` with a .csv suffix."""
+  if not curves:
+    raise ValueError("no curves to plot")
+  img = np.full((panel_height * len(curves), width, 3), 255, dtype=np.uint8)
+  for i, (tag, (x, y)) in enumerate(curves.items()):
+    top = i * panel_height
+    x0, x1, y0, y1 = 60, width - 10, top + 22, top + panel_height - 14
+    img[y0:y1 + 1, [x0, x1]] = 180
+    img[[y0, y1], x0:x1 + 1] = 180
+    finite = np.isfinite(y)
+    lo, hi = (float(y[finite].min()), float(y[finite].max())) if finite.any() else (0.0, 1.0)
+    hi = hi if hi > lo else lo + 1.0
+    _text(img, 4, top + 4, f"{tag}  iter {int(x.max()) if x.size else 0}", (0, 0, 0))
+    _text(img, 2, y0, f"{hi:.3g}", (90, 90, 90))
+    _text(img, 2, y1 - 10, f"{lo:.3g}", (90, 90, 90))
+    if x.size > 1:
+      px = x0 + (x - x.min()) / max(1, x.max() - x.min()) * (x1 - x0)
+      py = y1 - (y - lo) / (hi - lo) * (y1 - y0)
+      for a in range(x.size - 1):
+        if finite[a] and finite[a + 1]:
+          _line(img, px[a], py[a], px[a + 1], py[a + 1], (20, 90, 200))
+  path = Path(path)
+  write_png(path, img)
+  with open(path.with_suffix(".csv"), "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["tag", "iteration", "value"])
+    for tag, (x, y) in curves.items():
+      w.writerows((tag, int(a), float(b)) for a, b in zip(x, y))
+  return path
