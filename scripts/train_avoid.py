@@ -26,7 +26,8 @@ from parkoursafe.eval.plots import plot_curves, read_scalars
 CURVE_TAGS = ("Train/mean_reward", "Safety/episode_cost", "Safety/lambda", "/episode/reached_goal", "/episode/collided")
 from parkoursafe.rl import PPOLagrangianRunner, find_latest_checkpoint
 from parkoursafe.sim.simulator import resolve_device
-from parkoursafe.train_common import add_common_args, override_num_envs, run_folder, snapshot_config
+from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device, run_folder,
+                                     snapshot_config)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,16 +46,20 @@ def main(argv=None) -> dict:
   ap.add_argument("--eval-only", action="store_true", help="with --resume: only evaluate the run's exported policy")
   args = ap.parse_args(argv)
   cfg = override_num_envs(load(TrainAvoidConfig, args.config), args.num_envs)
-  device = resolve_device(args.device)
+  rank, _, world = distributed_rank()
+  device = resolve_device(rank_device(args.device))
   run_dir = run_folder(args)
   if args.eval_only:
     if not args.resume:
       raise ValueError("--eval-only needs --resume RUN")
     return evaluate(run_dir, cfg, device, args.eval_episodes or 100)
-  snapshot_config(run_dir, args.config, cfg)
+  if rank == 0:
+    snapshot_config(run_dir, args.config, cfg)
 
-  env = AvoidEnv(cfg.env, device=device)
-  runner = PPOLagrangianRunner(env, dict(cfg.train), log_dir=str(run_dir), device=str(env.device))
+  # every rank simulates its own worlds (its own seed); rank 0 alone logs and checkpoints
+  env = AvoidEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
+  runner = PPOLagrangianRunner(env, dict(cfg.train), log_dir=str(run_dir) if rank == 0 else None,
+                               device=str(env.device))
   if args.resume:
     ckpt = Path(args.resume) if Path(args.resume).is_file() else find_latest_checkpoint(run_dir)
     if ckpt is None:
@@ -64,7 +69,9 @@ def main(argv=None) -> dict:
   total = args.iterations or cfg.iterations
   remaining = max(0, total - runner.current_learning_iteration)
   summary = runner.learn(remaining, max_minutes=args.max_minutes)
-  result = {
+  if rank != 0:
+    return {"rank": rank, "iterations_done": summary.iterations_done}
+  result = {"world_size": world,
     "run_dir": str(run_dir), "device": device, "iterations_done": summary.iterations_done,
     "total_iterations": summary.total_iterations, "stopped_by_time_limit": summary.stopped_by_time_limit,
     "elapsed_s": round(summary.elapsed_s, 1), "checkpoint": str(summary.checkpoint),

@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 import datetime
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -23,6 +24,21 @@ def add_common_args(ap: argparse.ArgumentParser, default_config: str, default_ro
   ap.add_argument("--name", default=None, help="run folder name (default: a timestamp)")
 
 
+def distributed_rank() -> tuple[int, int, int]:
+  """(rank, local_rank, world_size) under torchrun, (0, 0, 1) otherwise."""
+  return int(os.getenv("RANK", "0")), int(os.getenv("LOCAL_RANK", "0")), int(os.getenv("WORLD_SIZE", "1"))
+
+
+def rank_device(device: str) -> str:
+  """Under torchrun every process simulates and learns on its own GPU (cuda:LOCAL_RANK)."""
+  rank, local, world = distributed_rank()
+  if world > 1 and device in ("auto", "cuda"):
+    import warp as wp
+
+    return f"cuda:{local}" if wp.get_cuda_device_count() > 0 else "cpu"
+  return device
+
+
 def run_folder(args) -> Path:
   """The folder of this run: the resumed one, or a new one under --run-root."""
   if args.resume:
@@ -30,11 +46,14 @@ def run_folder(args) -> Path:
     if not p.exists():
       raise FileNotFoundError(f"--resume: no such run folder or checkpoint: {p}")
     return p.parent if p.is_file() else p
+  if distributed_rank()[2] > 1 and not args.name:
+    raise ValueError("under torchrun pass --name (or --resume) so every rank agrees on the run folder")
   name = args.name or datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
   p = Path(args.run_root) / name
   if p.exists() and any(p.glob("model_*.pt")):
     raise FileExistsError(f"{p} already holds checkpoints: pass --resume {p} or another --name")
-  p.mkdir(parents=True, exist_ok=True)
+  if distributed_rank()[0] == 0:
+    p.mkdir(parents=True, exist_ok=True)
   return p
 
 
@@ -47,6 +66,7 @@ def snapshot_config(run_dir: Path, config_path: str, cfg) -> None:
 
 
 def override_num_envs(cfg, num_envs: int | None):
+  """--num-envs: worlds per process (under torchrun, per GPU)."""
   if num_envs is None:
     return cfg
   return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, num_envs=num_envs))

@@ -227,6 +227,23 @@ class PPOLagrangianRunner(OnPolicyRunner):
     self.current_learning_iteration = 0  # completed iterations
     self.last_checkpoint: Path | None = None
 
+  def _configure_multi_gpu(self) -> None:
+    """rsl-rl's multi-GPU set-up (NCCL, one GPU per process), plus the same on CPU processes over gloo
+    (tests and laptops): every rank steps its own env, PPO all-reduces the gradients."""
+    world = int(os.getenv("WORLD_SIZE", "1"))
+    if world <= 1 or str(self.device).startswith("cuda"):
+      if world > 1 and torch.distributed.is_initialized():
+        raise RuntimeError("torch.distributed is already initialised; let the runner set it up")
+      return super()._configure_multi_gpu()
+    self.gpu_world_size, self.is_distributed = world, True
+    self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+    self.gpu_global_rank = int(os.getenv("RANK", "0"))
+    if self.gpu_global_rank >= world:
+      raise ValueError(f"RANK {self.gpu_global_rank} must be < WORLD_SIZE {world}")
+    self.cfg["multi_gpu"] = {"global_rank": self.gpu_global_rank, "local_rank": self.gpu_local_rank, "world_size": world}
+    if not torch.distributed.is_initialized():
+      torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world)
+
   # -- training -------------------------------------------------------------------------------------
 
   @property
