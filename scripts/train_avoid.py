@@ -20,7 +20,7 @@ from typing import Any
 from parkoursafe.config import load
 from parkoursafe.config import bounded
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
-from parkoursafe.eval.avoid_eval import collect_episodes, file_sha256, format_markdown, summarize
+from parkoursafe.eval.avoid_eval import collect_episodes, file_sha256, format_markdown, summarize, write_episodes_csv
 from parkoursafe.eval.plots import plot_curves, read_scalars
 
 CURVE_TAGS = ("Train/mean_reward", "Safety/episode_cost", "Safety/lambda", "/episode/reached_goal", "/episode/collided")
@@ -101,7 +101,9 @@ def evaluate(run_dir: Path, cfg: TrainAvoidConfig, device: str, episodes: int) -
   policy = torch.jit.load(str(policy_path), map_location=device)
   env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes))
   env = AvoidEnv(env_cfg, device=device)
-  summary = summarize(collect_episodes(env, policy, episodes))
+  episodes_data = collect_episodes(env, policy, episodes)
+  write_episodes_csv(episodes_data, run_dir / "eval.csv")
+  summary = summarize(episodes_data)
   summary.update({"policy": str(policy_path), "policy_sha256": file_sha256(policy_path), "seed": EVAL_SEED,
                   "device": device, "num_envs": env.num_envs, "cost_limit": cfg.train.get("algorithm", {})
                   .get("safety_cfg", {}).get("lagrangian", {}).get("cost_limit")})

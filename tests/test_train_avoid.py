@@ -69,6 +69,7 @@ def test_train_checkpoint_export_and_exact_resume(small_config, tmp_path):
   ev = run(mod, *common, "--resume", run_dir, "--eval-only", "--eval-episodes", 3)
   assert ev["episodes"] == 3 and len(ev["success_rate"]) == 3 and len(ev["policy_sha256"]) == 64
   assert (run_dir / "eval.json").exists() and "95 %" in (run_dir / "eval.md").read_text()
+  assert len((run_dir / "eval.csv").read_text().splitlines()) == 1 + 3
 
   # the exported TorchScript actor runs on an observation of the right size
   policy = torch.jit.load(str(run_dir / "exported" / "policy.pt"))

@@ -45,6 +45,19 @@ def collect_episodes(env, policy, num_episodes: int, max_steps: int | None = Non
   return {k: torch.cat(v).numpy() for k, v in out.items()}
 
 
+def write_episodes_csv(ep: dict[str, np.ndarray], path: str | Path) -> Path:
+  """One row per episode (the raw records behind the summary)."""
+  import csv
+
+  keys = list(ep)
+  with open(path, "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["episode", *keys])
+    for i in range(len(ep[keys[0]])):
+      w.writerow([i, *(ep[k][i].item() for k in keys)])
+  return Path(path)
+
+
 def summarize(ep: dict[str, np.ndarray]) -> dict:
   n = len(ep["success"])
   s = int(ep["success"].sum())
