@@ -61,4 +61,7 @@ train:
       cost_gamma: 0.99
       cost_lam: 0.95
       cost_advantage_normalization: center   # OmniSafe: no unit-variance noise when an iteration has no cost
-      lagrangian: {init: 0.001, lr: 0.035, cost_limit: 25.0}
+      # costs are 0/1 per step and a failure ends the episode, so episode costs are small integers:
+      # 25 (OmniSafe's default for 1000-step tasks) would never bind and lets the policy end its
+      # episodes on purpose (cost 1). 0.5 allows about one failure in two episodes at most.
+      lagrangian: {init: 0.001, lr: 0.035, cost_limit: 0.5}

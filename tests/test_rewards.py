@@ -70,9 +70,10 @@ def test_eq15_terms():
     assert R.joint_pos_limit_excess(torch.tensor([[q]]), lo, hi).item() == pytest.approx(float(expected), abs=1e-6)
   # q_ddot = (2 - 1) / 0.02 = 50 per joint, two joints -> 2 * 2500
   assert R.joint_acc_sq(torch.tensor([[2.0, 2.0]]), torch.tensor([[1.0, 1.0]]), 0.02).item() == pytest.approx(5000.0)
-  # a_ddot = (1 - 2*0.5 + 0.2) / 0.02^2 = 500 -> 250000
-  a, a1, a2 = torch.tensor([[1.0]]), torch.tensor([[0.5]]), torch.tensor([[0.2]])
-  assert R.action_acc_sq(a, a1, a2, 0.02).item() == pytest.approx(250000.0)
+  # a_dot = (1 - 0.5) / 0.02 = 25 -> 625; times 4e-6 = 0.0025 = ABS's 0.01 * 0.5^2
+  a, a1 = torch.tensor([[1.0]]), torch.tensor([[0.5]])
+  assert R.action_acc_sq(a, a1, 0.02).item() == pytest.approx(625.0)
+  assert 4e-6 * R.action_acc_sq(a, a1, 0.02).item() == pytest.approx(0.01 * 0.5**2)
   feet = torch.tensor([[False] * 4, [True, False, False, False], [False] * 4])
   assert R.fly(feet, t(1.0, 1.0, 0.2), 0.5).tolist() == [1.0, 0.0, 0.0]
 

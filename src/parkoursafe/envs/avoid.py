@@ -149,7 +149,7 @@ class AvoidEnv(NavigationEnv):
       "joint_vel_limit": R.joint_vel_limit_excess(sim.joint_vel, self.qd_lim, c.joint_vel_soft),
       "joint_pos_limit": R.joint_pos_limit_excess(sim.joint_pos, self.q_lower, self.q_upper, c.joint_pos_soft),
       "joint_acc": R.joint_acc_sq(sim.joint_vel, self.prev_joint_vel, self.dt),
-      "action_acc": R.action_acc_sq(self.actions, self.prev_actions, self.prev_actions2, self.dt),
+      "action_acc": R.action_acc_sq(self.actions, self.prev_actions, self.dt),
       "fly": R.fly(self.contacts.foot_contact, self.episode_time, c.fly_grace_s),
     }
 

@@ -124,9 +124,15 @@ def joint_acc_sq(qd, qd_prev, dt: float):
   return (((qd - qd_prev) / dt) ** 2).sum(dim=1)
 
 
-def action_acc_sq(a, a_prev, a_prev2, dt: float):
-  """|a_ddot|_2^2 with a_ddot = (a_t - 2 a_{t-1} + a_{t-2}) / dt^2 (weight -4e-6)."""
-  return (((a - 2.0 * a_prev + a_prev2) / dt**2) ** 2).sum(dim=1)
+def action_acc_sq(a, a_prev, dt: float):
+  """|a_dot|^2 with a_dot = (a_t - a_{t-1}) / dt (weight -4e-6).
+
+  The paper writes |\ddot a|^2, but its weight is ABS's action-rate penalty in disguise:
+  4e-6 / dt^2 = 0.01 at dt = 0.02 s, exactly ABS's `action_rate = -0.01 * |a_t - a_{t-1}|^2`
+  (just as 2e-7 |q_ddot|^2 is ABS's `dof_acc`). Read as a true second difference over dt^2,
+  the term is ~10^3 times larger and dominates every other term: a policy then learns to end
+  its episodes at once (seen in a CPU training run), so the first difference is used."""
+  return (((a - a_prev) / dt) ** 2).sum(dim=1)
 
 
 def fly(foot_contact, episode_time, grace_s: float):
