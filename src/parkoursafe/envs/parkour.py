@@ -93,7 +93,14 @@ class ParkourTaskConfig:
 @dataclasses.dataclass(frozen=True)
 class DomainRandConfig:
   """Per-world randomisation, redrawn at every reset (Extreme Parkour's ranges). A range (a, a)
-  fixes the value."""
+  fixes the value.
+
+  Mass, COM and friction live in per-world copies of the model fields body_mass, body_ipos,
+  body_subtreemass and geom_friction (the env adds them to SimConfig.batched_model_fields). As in
+  Extreme Parkour the trunk's inertia tensor keeps its nominal value; MuJoCo's constants computed
+  at qpos0 (dof/body_invweight0, which scale the constraint softness) stay nominal too. Friction
+  is written to every geom (robot and terrain) because MuJoCo takes the max over a contact pair.
+  """
 
   added_mass: Range = bounded((0.0, 3.0), -5.0, 20.0)  # kg added to the trunk (its inertia unchanged)
   com_offset: Range = bounded((-0.2, 0.2), -0.5, 0.5)  # m, each axis of the trunk's COM (body frame)
@@ -527,11 +534,21 @@ class ParkourEnv(NavigationEnv):
 
 
 # ------------------------------------------------------------------------------------------ evaluation
-@torch.inference_mode()
+def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+  """95 % Wilson score interval of a rate k / n (as parkoursafe.eval.metrics; envs do not import eval)."""
+  p = k / n
+  denom = 1.0 + z * z / n
+  centre = (p + z * z / (2 * n)) / denom
+  half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+  return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@torch.no_grad()  # not inference_mode: TorchScript policies and later in-place env updates need normal tensors
 def evaluate_teacher(env: ParkourEnv, policy, episodes: int, max_steps: int | None = None) -> dict:
   """Runs `policy` (TensorDict obs -> (N, 12) actions) on `env` from a fresh reset and reports, per
   terrain kind and difficulty level, the mean fraction of waypoints reached, the fall rate and the
-  success rate, with episode counts.
+  success rate, with episode counts and 95 % intervals (Wilson for the rates, normal for the mean
+  waypoint fraction).
 
   Each world contributes its first ceil(episodes / N) episodes (so every world counts the same
   number of episodes and short, failed episodes are not over-represented); the total may thus
@@ -562,9 +579,15 @@ def evaluate_teacher(env: ParkourEnv, policy, episodes: int, max_steps: int | No
 
   def stats(sel) -> dict:
     d = data[sel]
-    return {"episodes": int(len(d)), "waypoint_fraction": float(d[:, 2].mean()) if len(d) else float("nan"),
-            "fall_rate": float(d[:, 3].mean()) if len(d) else float("nan"),
-            "success_rate": float(d[:, 4].mean()) if len(d) else float("nan")}
+    n = len(d)
+    if n == 0:
+      return {"episodes": 0, "waypoint_fraction": float("nan"), "fall_rate": float("nan"), "success_rate": float("nan")}
+    wf = d[:, 2]
+    half = 1.959963984540054 * float(wf.std(ddof=1)) / math.sqrt(n) if n > 1 else float("nan")
+    return {"episodes": n, "waypoint_fraction": float(wf.mean()),
+            "waypoint_fraction_ci95": [float(wf.mean()) - half, float(wf.mean()) + half],
+            "fall_rate": float(d[:, 3].mean()), "fall_rate_ci95": list(_wilson(int(d[:, 3].sum()), n)),
+            "success_rate": float(d[:, 4].mean()), "success_rate_ci95": list(_wilson(int(d[:, 4].sum()), n))}
 
   by_terrain: dict[str, dict[int, dict]] = {}
   for k, name in enumerate(env.bank.kinds):

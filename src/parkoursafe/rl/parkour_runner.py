@@ -1,0 +1,196 @@
+"""Runner of the parkour teacher: rsl-rl's OnPolicyRunner driving :class:`~parkoursafe.rl.roa.ROAPPO`.
+
+It reuses :class:`~parkoursafe.rl.runner.PPOLagrangianRunner`'s loop and machinery unchanged
+(``learn(n, max_minutes)``, completed-iteration counting, atomic checkpoints with RNG and env
+state, NaN guards, TorchScript/ONNX export, TensorBoard) and swaps the safe-RL parts for ROA's:
+no cost critic or Lagrange multiplier; checkpoints (format ``parkoursafe.roa_ppo``) hold the
+actor (with its history encoder), the critic, PPO's optimizer, the history encoder's optimizer
+and the lambda schedule's state; the progress line and the ``ROA/*`` scalars show lambda, the
+latent gap ||z_priv - z_hist|| and the adaptation loss. The exported policy uses the history
+latent (the deployable teacher). A resumed run reproduces an uninterrupted one bit-for-bit on CPU.
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime
+import math
+import os
+import warnings
+from pathlib import Path
+
+import torch
+
+from rsl_rl.env import VecEnv
+from rsl_rl.runners import OnPolicyRunner
+
+import parkoursafe
+from parkoursafe.config import to_dict
+from parkoursafe.rl.checkpoint import CheckpointError, CheckpointNotFoundError, plain, restore_rng_state
+from parkoursafe.rl.roa import ROAPPO
+from parkoursafe.rl.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, seed_everything
+
+__all__ = ["ROARunner", "ROA_CHECKPOINT_FORMAT", "load_roa_checkpoint"]
+
+ROA_CHECKPOINT_FORMAT = "parkoursafe.roa_ppo"
+ROA_CHECKPOINT_VERSION = 1
+DEFAULT_ROA_ALGORITHM = "parkoursafe.rl.roa:ROAPPO"
+REQUIRED_KEYS = ("format", "format_version", "iter", "actor_state_dict", "critic_state_dict", "optimizer_state_dict",
+                 "history_optimizer_state_dict", "roa_state", "rng_state", "config")
+LOAD_PARTS = ("actor", "critic", "optimizer", "iteration", "rnd", "roa", "rng", "env")
+
+
+def load_roa_checkpoint(path: str | os.PathLike, map_location=None) -> dict:
+  """Reads and structurally validates a ROA-PPO checkpoint; raises CheckpointError."""
+  path = Path(path)
+  if not path.is_file():
+    hint = " (only an unfinished .tmp exists: the writer was interrupted)" if path.with_name(path.name + ".tmp").is_file() else ""
+    raise CheckpointNotFoundError(f"checkpoint not found: {path}{hint}")
+  try:
+    data = torch.load(path, map_location=map_location, weights_only=True)
+  except Exception as e:
+    raise CheckpointError(f"could not read checkpoint {path} ({path.stat().st_size} bytes): corrupt, truncated or "
+                          f"not a torch checkpoint [{type(e).__name__}]") from e
+  if not isinstance(data, dict) or data.get("format") != ROA_CHECKPOINT_FORMAT:
+    fmt = data.get("format") if isinstance(data, dict) else type(data).__name__
+    raise CheckpointError(f"checkpoint {path} is not a {ROA_CHECKPOINT_FORMAT} checkpoint (format={fmt!r})")
+  if data.get("format_version") != ROA_CHECKPOINT_VERSION:
+    raise CheckpointError(f"checkpoint {path} has format version {data.get('format_version')!r}, this code reads "
+                          f"version {ROA_CHECKPOINT_VERSION}")
+  missing = [k for k in REQUIRED_KEYS if k not in data]
+  if missing:
+    raise CheckpointError(f"checkpoint {path} is incomplete: missing keys {missing}")
+  return data
+
+
+class ROALogger(SafeLogger):
+  """SafeLogger with ROA's scalars (``ROA/*``) and progress line."""
+
+  def log_iteration(self, it, start_it, total_it, collect_time, learn_time, loss_dict, safety, learning_rate,
+                    action_std, eta_s=0.0) -> None:
+    collection_size = self.cfg["num_steps_per_env"] * self.num_envs * self.gpu_world_size
+    iteration_time = collect_time + learn_time
+    self.tot_timesteps += collection_size
+    self.tot_time += iteration_time
+    fps = collection_size / max(iteration_time, 1e-9)
+    mean_reward, mean_length = self.reward_tracker.mean(), self.length_tracker.mean()
+    if self.writer is not None:
+      w = self.writer
+      self._log_extras(it)
+      for key, value in loss_dict.items():
+        if value is not None:
+          w.add_scalar(f"Loss/{key}", value, it)
+      w.add_scalar("Loss/learning_rate", learning_rate, it)
+      w.add_scalar("Policy/mean_std", action_std.mean().item(), it)
+      w.add_scalar("Perf/total_fps", fps, it)
+      w.add_scalar("Perf/collection_time", collect_time, it)
+      w.add_scalar("Perf/learning_time", learn_time, it)
+      if mean_reward is not None:
+        w.add_scalar("Train/mean_reward", mean_reward, it)
+        w.add_scalar("Train/mean_episode_length", mean_length, it)
+      for key, value in safety.items():
+        if value is not None:
+          w.add_scalar(f"ROA/{key}", value, it)
+    if self.print_progress and not self.disable_logs:
+      fmt = lambda v, spec: "n/a" if v is None else format(v, spec)  # noqa: E731
+      print(f"[{it}/{total_it}] {fps:,.0f} steps/s | reward {fmt(mean_reward, '.3f')} | "
+            f"ep len {fmt(mean_length, '.0f')} | ROA lambda {safety.get('lambda', float('nan')):.3f} "
+            f"gap {fmt(safety.get('latent_gap'), '.4f')} adapt {fmt(safety.get('adaptation_loss'), '.4f')} | "
+            f"ETA {datetime.timedelta(seconds=int(eta_s))}", flush=True)
+
+
+class ROARunner(PPOLagrangianRunner):
+  """PPOLagrangianRunner's loop, checkpoints and export for :class:`ROAPPO` (see the module doc)."""
+
+  alg: ROAPPO
+
+  def __init__(self, env: VecEnv, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
+    cfg = copy.deepcopy(train_cfg)
+    cfg.setdefault("algorithm", {}).setdefault("class_name", DEFAULT_ROA_ALGORITHM)
+    cfg.setdefault("obs_groups", {})
+    cfg.setdefault("save_interval", 50)
+    if "num_steps_per_env" not in cfg:
+      raise KeyError("train_cfg needs 'num_steps_per_env'")
+    self.seed = cfg.get("seed")
+    if self.seed is not None:
+      seed_everything(int(self.seed) + int(os.getenv("RANK", "0")))
+    OnPolicyRunner.__init__(self, env, cfg, log_dir=log_dir, device=device)  # builds ROAPPO (PPO's construction)
+    if not isinstance(self.alg, ROAPPO):
+      raise TypeError(f"ROARunner needs a ROAPPO algorithm, got {type(self.alg).__name__}")
+    self.log_dir = log_dir
+    self.logger = ROALogger(
+      log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
+      is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size, gpu_global_rank=self.gpu_global_rank,
+      device=self.device, episode_window=1, print_progress=bool(self.cfg.get("print_progress", True)))
+    self.logger.git_status_repos.append(parkoursafe.__file__)
+    self.current_learning_iteration = 0
+    self.last_checkpoint: Path | None = None
+
+  def _check_finite(self, iteration: int, loss_dict: dict) -> None:
+    bad = sorted(k for k, v in loss_dict.items() if v is not None and not math.isfinite(v))
+    if bad:
+      raise NonFiniteError(iteration, f"non-finite loss(es) {bad}: { {k: loss_dict[k] for k in bad} }")
+    for name, module in (("actor", self.alg._raw_actor), ("critic", self.alg._raw_critic)):
+      params = dict(module.named_parameters())
+      finite = torch.stack([torch.isfinite(p).all() for p in params.values()]).tolist()
+      bad = [n for n, ok in zip(params, finite) if not ok]
+      if bad:
+        raise NonFiniteError(iteration, f"non-finite parameters in the {name} after the update: {bad}")
+
+  def _config_record(self) -> dict:
+    return {
+      "train_cfg": plain({k: v for k, v in self.cfg.items() if k != "multi_gpu"}),
+      "roa_cfg": to_dict(self.alg.roa_cfg),
+      "num_envs": int(self.env.num_envs),
+      "num_actions": int(self.env.num_actions),
+      "obs_shapes": {k: list(v.shape[2:]) for k, v in self.alg.storage.observations.items()},
+      "world_size": int(self.gpu_world_size),
+      "seed": self.seed,
+    }
+
+  def checkpoint_dict(self, infos: dict | None = None) -> dict:
+    data = super().checkpoint_dict(infos)
+    data.update(format=ROA_CHECKPOINT_FORMAT, format_version=ROA_CHECKPOINT_VERSION)
+    return data
+
+  def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None):
+    """Loads a checkpoint written by :meth:`save`; returns its ``infos``.
+
+    ``load_cfg`` selects parts (None: everything): actor, critic, optimizer, iteration, rnd, roa
+    (history optimizer + schedule), rng, env. A checkpoint of another number of envs loads
+    without the env state (warning). Raises CheckpointError and leaves the runner unchanged if
+    the file is missing, unreadable, not a ROA checkpoint or does not fit the models.
+    """
+    data = load_roa_checkpoint(path, map_location=map_location or self.device)
+    parts = {k: bool(load_cfg is None or (load_cfg or {}).get(k, False)) for k in LOAD_PARTS}
+    saved_envs = data["config"].get("num_envs")
+    if saved_envs != self.env.num_envs and parts["env"]:
+      warnings.warn(f"checkpoint {path} was taken with {saved_envs} envs, this run has {self.env.num_envs}: "
+                    "the env state is not restored")
+      parts["env"] = False
+    if self.is_distributed and parts["env"]:
+      parts["env"] = False  # rank 0's env state only (see PPOLagrangianRunner.load)
+    has_env_state = data.get("env_state") is not None
+    if parts["env"] and has_env_state and not callable(getattr(self.env, "load_state_dict", None)):
+      raise CheckpointError(f"checkpoint {path} holds an env state but {type(self.env).__name__} has no load_state_dict")
+    backup = copy.deepcopy(self.checkpoint_dict())
+    try:
+      resume = self.alg.load(data, parts, strict)
+      if parts["rng"]:
+        restore_rng_state(data["rng_state"])
+      if parts["env"] and has_env_state:
+        self.env.load_state_dict(data["env_state"])
+      if resume:
+        self.current_learning_iteration = int(data["iter"])
+        self.logger.tot_timesteps = data["logger_state"]["tot_timesteps"]
+        self.logger.tot_time = data["logger_state"]["tot_time"]
+    except Exception as e:
+      self._restore_state(backup)
+      if isinstance(e, CheckpointError):
+        raise
+      detail = str(e).strip().replace("\n", " ")
+      raise CheckpointError(f"checkpoint {path} does not fit this runner ({type(e).__name__}: {detail[:2000]}); was it "
+                            "written with other network sizes or observations? The runner was left unchanged.") from e
+    if self.is_distributed and parts["rng"]:
+      seed_everything(int(self.seed or 0) + 1_000_003 * self.gpu_global_rank + self.current_learning_iteration)
+    return data.get("infos")

@@ -1,0 +1,333 @@
+"""The parkour teacher task: reward terms by hand, the curriculum, the history ring buffer, and the
+env on Warp's CPU backend (observations, domain randomisation, waypoints, terminations,
+curriculum moves, evaluation, exact resume)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+import torch
+
+from parkoursafe.envs import parkour_rewards as P
+from parkoursafe.envs.curriculum import CurriculumConfig, TerrainCurriculum, promotion
+from parkoursafe.envs.nav import NavTaskConfig
+from parkoursafe.envs.parkour import (
+  NUM_PRIV,
+  NUM_PROPRIO,
+  PRIV_SLICES,
+  PROPRIO_SLICES,
+  HistoryBuffer,
+  ParkourEnv,
+  ParkourEnvConfig,
+  evaluate_teacher,
+)
+from parkoursafe.terrain.config import TerrainBankConfig, TerrainConfig
+
+t = lambda *v: torch.tensor(v, dtype=torch.float32)  # noqa: E731
+N = 4
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+  n = torch.get_num_threads()
+  torch.set_num_threads(1)
+  yield
+  torch.set_num_threads(n)
+
+
+# ----------------------------------------------------------------------------- reward terms
+def test_task_terms_by_hand():
+  vel = torch.tensor([[1.0, 0.0], [0.2, 0.2], [-1.0, 0.0]])
+  d = torch.tensor([[1.0, 0.0], [0.6, 0.8], [1.0, 0.0]])
+  cmd = t(0.5, 1.0, 0.5)
+  # capped at the command: min(1, 0.5) / 0.5 = 1; 0.12 + 0.16 = 0.28 below the command; backwards: -1 / 0.5
+  assert P.tracking_goal_vel(vel, d, cmd).tolist() == pytest.approx([1.0, 0.28, -2.0], rel=1e-4)
+  assert P.tracking_yaw(t(0.5, -0.5, 0.0)).tolist() == pytest.approx([math.exp(-0.5), math.exp(-0.5), 1.0])
+  assert P.direction_to(torch.tensor([[3.0, 4.0]]), torch.zeros(1, 2)).tolist()[0] == pytest.approx([0.6, 0.8], rel=1e-4)
+
+
+def test_regularisation_terms_by_hand():
+  assert P.action_rate(torch.tensor([[3.0, 4.0]]), torch.zeros(1, 2)).item() == pytest.approx(5.0)  # a norm
+  assert P.delta_torques(torch.tensor([[1.0, 2.0]]), torch.zeros(1, 2)).item() == pytest.approx(5.0)
+  q0 = torch.zeros(12)
+  q = torch.zeros(1, 12)
+  q[0, 0], q[0, 3], q[0, 1] = 0.1, -0.2, 0.5  # two hips and a thigh
+  assert P.hip_pos(q, q0, [0, 3, 6, 9]).item() == pytest.approx(0.01 + 0.04)
+  assert P.dof_error(q, q0).item() == pytest.approx(0.01 + 0.04 + 0.25)
+  assert P.lin_vel_z(t(0.5)).item() == 0.25 and P.orientation(torch.tensor([[0.1, -0.2, -0.97]])).item() == pytest.approx(0.05)
+  assert P.dof_acc(torch.tensor([[2.0]]), torch.tensor([[1.0]]), 0.02).item() == pytest.approx(2500.0)
+  assert P.torques(torch.tensor([[3.0, 4.0]])).item() == 25.0 and P.ang_vel_xy(torch.tensor([[1.0, 2.0, 9.0]])).item() == 5.0
+  # collision: 0.2 N on a penalised body counts, 0.05 N does not, a non-penalised body never does
+  f = torch.tensor([[[0.2, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.0, 5.0]]])
+  assert P.collision(f, torch.tensor([True, True, False]), 0.1).item() == 1.0
+  # stumble: |f_xy| = 5 > 4 * |f_z| = 4 on one foot
+  feet = torch.tensor([[[5.0, 0.0, 1.0], [0.0, 0.0, 10.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+                       [[3.0, 0.0, 1.0], [0.0, 0.0, 10.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]])
+  assert P.feet_stumble(feet).tolist() == [1.0, 0.0]
+
+
+def test_feet_edge_from_scan_dots():
+  h = torch.tensor([[[0.0, 0.0, 0.0], [0.2, 0.2, 0.2], [0.2, 0.2, 0.2]]])  # a 0.2 m step between x rows 0 and 1
+  edge = P.scan_edge_mask(h, 0.1)
+  assert edge[0].tolist() == [[True] * 3, [True] * 3, [False] * 3]
+  # grid x in [0, 2], y in [-1, 1], 3 x 3 -> 1 m cells; feet: on row 0 (edge, in contact), row 2 (no edge),
+  # outside the grid, on row 1 but in the air
+  feet = torch.tensor([[[0.1, 0.0], [2.1, 0.0], [5.0, 0.0], [1.0, -1.0]]])
+  contact = torch.tensor([[True, True, True, False]])
+  assert P.feet_edge(feet, contact, edge, (0.0, 2.0), (-1.0, 1.0)).item() == 1.0
+  assert P.feet_edge(feet, contact, edge, (0.0, 2.0), (-1.0, 1.0), gate=torch.tensor([False])).item() == 0.0
+
+
+def test_weighted_total_dt_and_positive_clip():
+  cfg = P.ParkourRewardConfig()
+  ones = {k: torch.ones(1) for k in P.TERMS}
+  weights = [getattr(cfg, f"w_{k}") for k in P.TERMS]
+  assert P.weighted_sum(ones, cfg).item() == pytest.approx(sum(weights))
+  assert sum(weights) < 0 and P.total_reward(ones, cfg, 0.02).item() == 0.0  # clipped at zero
+  raw = dataclasses.replace(cfg, only_positive_rewards=False)
+  assert P.total_reward(ones, raw, 0.02).item() == pytest.approx(0.02 * sum(weights))
+  task = {k: (torch.ones(1) if k.startswith("tracking") else torch.zeros(1)) for k in P.TERMS}
+  assert P.total_reward(task, cfg, 0.02).item() == pytest.approx(0.02 * (1.5 + 0.5))
+
+
+# ----------------------------------------------------------------------------- curriculum
+def make_curriculum(n=8, **kw):
+  return TerrainCurriculum(CurriculumConfig(**kw), num_kinds=3, num_levels=4, num_variants=2, num_envs=n,
+                           device="cpu", generator=torch.Generator().manual_seed(0))
+
+
+def test_curriculum_kinds_levels_and_ids():
+  c = make_curriculum(kind_weights=(1.0, 1.0, 2.0), max_init_level=1)
+  assert torch.bincount(c.kind, minlength=3).tolist() == [2, 2, 4]
+  assert (c.level <= 1).all() and (c.level >= 0).all()
+  ids = c.terrain_ids()
+  assert torch.equal(ids // 2 // 4, c.kind) and torch.equal((ids // 2) % 4, c.level)  # TerrainBank.index layout
+  with pytest.raises(ValueError, match="kind_weights"):
+    make_curriculum(kind_weights=(1.0, 1.0))
+
+
+def test_promotion_rule():
+  progress, track, required = t(9.0, 5.0, 3.0, 1.0), t(10.0, 10.0, 10.0, 10.0), t(10.0, 10.0, 4.0, 10.0)
+  up, down = promotion(progress, track, required, 0.8, 0.5)
+  # past 80 % of the track -> up; 5 m of 10 required -> neither; 3 m of 4 required -> neither; 1 of 10 -> down
+  assert up.tolist() == [True, False, False, False]
+  assert down.tolist() == [False, False, False, True]
+
+
+def test_curriculum_moves_and_state():
+  c = make_curriculum(n=4, max_init_level=0)
+  c.level = torch.tensor([0, 1, 3, 2])
+  mask = torch.tensor([True, True, True, False])
+  up, down = torch.tensor([False, False, True, True]), torch.tensor([True, True, False, False])
+  c.update(mask, up, down)
+  assert c.level[0] == 0 and c.level[1] == 0 and c.level[3] == 2  # clipped at 0; unmasked unchanged
+  assert 0 <= int(c.level[2]) < 4  # promoted past the top: redrawn over all levels (legged_gym)
+  stay = make_curriculum(n=1, top_level="stay")
+  stay.level = torch.tensor([3])
+  stay.update(torch.tensor([True]), torch.tensor([True]), torch.tensor([False]))
+  assert stay.level.item() == 3
+  other = make_curriculum(n=4)
+  other.load_state_dict(c.state_dict())
+  assert torch.equal(other.level, c.level) and torch.equal(other.kind, c.kind)
+  assert c.mean_level().shape == (3,)
+
+
+def test_history_ring_buffer():
+  h = HistoryBuffer(2, 3, 1, "cpu")
+  for v in range(1, 6):
+    h.push(torch.full((2, 1), float(v)))
+  assert h.ordered()[:, :, 0].tolist() == [[3.0, 4.0, 5.0]] * 2
+  h.reset(torch.tensor([True, False]), torch.tensor([[9.0], [7.0]]))
+  assert h.flat().tolist() == [[9.0, 9.0, 9.0], [3.0, 4.0, 5.0]]
+  h.push(torch.tensor([[1.0], [6.0]]))
+  assert h.flat().tolist() == [[9.0, 9.0, 1.0], [4.0, 5.0, 6.0]]
+  g = HistoryBuffer(2, 3, 1, "cpu")
+  g.load_state_dict(h.state_dict())
+  assert torch.equal(g.flat(), h.flat())
+
+
+# ----------------------------------------------------------------------------- the env
+def make_env(task=None, **kw) -> ParkourEnv:
+  terrain = TerrainBankConfig(kinds=("flat", "hurdles"), num_levels=2, num_variants=2, seed=0,
+                              terrain=TerrainConfig(max_boxes=4))
+  task = task or NavTaskConfig(episode_length_s=20.0, timer_randomization_s=0.0, max_roll=1.5, max_pitch=1.5,
+                               terminate_on_trunk_contact=False)
+  return ParkourEnv(ParkourEnvConfig(num_envs=N, terrain=terrain, task=task, **kw), device="cpu")
+
+
+@pytest.fixture(scope="module")
+def env():
+  return make_env()
+
+
+def test_observation_layout(env):
+  obs = env.reset()
+  assert {k: tuple(v.shape) for k, v in obs.items()} == {
+    "proprio": (N, 53), "scan": (N, 132), "priv": (N, 29), "history": (N, 530), "lin_vel": (N, 3)}
+  assert NUM_PROPRIO == 53 and NUM_PRIV == 29
+  p = obs["proprio"]
+  flat = env.bank_is_flat[env.sim.world_terrain]
+  assert torch.equal(p[:, PROPRIO_SLICES["flat_terrain"]][:, 0], flat.float())
+  assert torch.equal(p[:, PROPRIO_SLICES["parkour_terrain"]][:, 0], 1.0 - flat.float())
+  lo, hi = env.env_cfg.parkour.speed_range
+  cmd = p[:, PROPRIO_SLICES["cmd_speed"]][:, 0]
+  assert ((cmd >= lo) & (cmd <= hi)).all() and torch.equal(cmd, env.cmd_speed)
+  # the start faces +x and the first waypoints lie ahead on y = 0: both yaw errors are small
+  assert p[:, PROPRIO_SLICES["delta_yaw"]].abs().max() < 0.05
+  assert p[:, PROPRIO_SLICES["delta_next_yaw"]].abs().max() < 0.05
+  for reserved in ("reserved_yaw", "reserved_cmd"):
+    assert (p[:, PROPRIO_SLICES[reserved]] == 0).all()
+  assert (p[:, PROPRIO_SLICES["foot_contact"]] == -0.5).all(), "no contact flags in the first frame of an episode"
+  # the history of a fresh episode is the current proprio, ten times
+  assert torch.equal(obs["history"].view(N, 10, 53), p[:, None].expand(N, 10, 53))
+  # the scan dots at 0.42 m over flat ground: base_z - 0.3 - 0 on every dot ahead of a flat start
+  assert ((obs["scan"] - (env.base_pos[:, 2:3] - 0.3)).abs() < 1e-4).float().mean() > 0.5
+  prev = p.clone()
+  obs, _, _, _ = env.step(torch.zeros(N, 12))
+  assert torch.equal(obs["history"].view(N, 10, 53)[:, -1], prev), "the newest history entry is the last proprio"
+
+
+def test_domain_randomisation_is_observed_and_in_the_model(env):
+  env.reset()
+  priv = env.get_observations()["priv"]
+  d = env.env_cfg.domain_rand
+  mass = priv[:, PRIV_SLICES["added_mass"]][:, 0]
+  assert ((mass >= d.added_mass[0]) & (mass <= d.added_mass[1])).all() and mass.std() > 0
+  trunk = env.sim.info.trunk_body
+  assert torch.allclose(env._body_mass[:, trunk], env._mass0[trunk] + mass)
+  assert torch.allclose(env._subtreemass[:, 0], env._subtreemass0[0] + mass)
+  assert torch.allclose(env._body_ipos[:, trunk], env._ipos0[trunk] + priv[:, PRIV_SLICES["com_offset"]])
+  fr = priv[:, PRIV_SLICES["friction"]][:, 0]
+  assert torch.equal(env._geom_friction[:, :, 0], fr[:, None].expand(N, env._geom_friction.shape[1]))
+  assert torch.allclose(priv[:, PRIV_SLICES["kp_factor"]], env.sim.kp_scale - 1)
+  assert torch.allclose(priv[:, PRIV_SLICES["kd_factor"]], env.sim.kd_scale - 1)
+
+
+def test_added_mass_acts_in_the_physics():
+  e = make_env(domain_rand=dict_dr(added_mass=(0.0, 0.0), com_offset=(0.0, 0.0), kp_factor=(1.0, 1.0),
+                                   kd_factor=(1.0, 1.0), friction=(1.0, 1.0), push_interval_s=0.0))
+  e.added_mass = t(0.0, 4.0, 0.0, 4.0)
+  e._apply_model_params()
+  for _ in range(40):
+    e.step(torch.zeros(N, 12))
+  z = e.base_pos[:, 2]
+  assert z[1] < z[0] - 0.003 and z[3] < z[2] - 0.003, f"the 4 kg payload should sink the trunk: {z.tolist()}"
+
+
+def dict_dr(**kw):
+  from parkoursafe.envs.parkour import DomainRandConfig
+
+  return DomainRandConfig(**kw)
+
+
+def test_waypoints_reach_timer_success_and_reset(env):
+  env.reset()
+  w = 0
+  W = env.num_waypoints
+  steps_needed = env._reach_steps + 1  # EP: more than reach_delay_s within reach_radius
+
+  def teleport(xy):
+    env.sim.qpos[w, 0:2] = xy
+    env.sim.qvel[w, :] = 0.0
+
+  wp0 = env.world_wps[w, 0].clone()
+  for k in range(steps_needed):
+    teleport(wp0)
+    assert env.wp_idx[w] == 0
+    env.step(torch.zeros(N, 12))
+  assert env.wp_idx[w] == 1 and env.reach_timer[w] == 0
+  assert torch.allclose(env.target_xy[w], env.world_wps[w, 1])
+  # jump to the last waypoint: success ends the episode as a (bootstrapped) time-out
+  env.wp_idx[w] = W - 1
+  last = env.world_wps[w, W - 1].clone()
+  for k in range(steps_needed):
+    teleport(last)
+    _, rew, done, extras = env.step(torch.zeros(N, 12))
+    if done[w]:
+      break
+  assert k == steps_needed - 1 and done[w] and extras["time_outs"][w]
+  end = extras["episode_end"]
+  assert end["success"][w] and not end["fell"][w] and end["waypoint_fraction"][w] == 1.0
+  assert env.wp_idx[w] == 0 and env.episode_length_buf[w] == 0, "the world was reset"
+  assert not done[1:].any()
+
+
+def test_terminations(env):
+  env.reset()
+  z0 = env.sim.qpos[:, 2].clone()
+  env.sim.qpos[1, 2] = -0.3  # below the start surface by more than 0.25 m (in a pit)
+  env._update_state()
+  terminated, time_out = env._terminations()
+  assert terminated.tolist() == [False, True, False, False] and not time_out.any()
+  env.sim.qpos[1, 2] = z0[1]
+  env.sim.qpos[2, 3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])  # upside down: roll = pi
+  env._update_state()
+  terminated, _ = env._terminations()
+  assert terminated.tolist() == [False, False, True, False]
+  env.reset()
+
+
+def test_curriculum_promotes_and_demotes_on_reset(env):
+  env.reset()
+  env.curriculum.level = torch.tensor([0, 1, 0, 1])
+  track = env.bank_track_length[env.sim.world_terrain]
+  env.sim.qpos[0, 0] = env._start_xy[0, 0] + 0.9 * track[0]  # world 0 got past most of its track
+  env._update_state()
+  mask = torch.tensor([True, True, False, False])  # world 1 covered nothing: down
+  env._sample_terrains(mask)
+  assert env.curriculum.level.tolist() == [1, 0, 0, 1]
+  env.reset()
+
+
+def test_rollout_rewards_costs_and_logs(env):
+  env.reset()
+  gen = torch.Generator().manual_seed(0)
+  logs = {}
+  for _ in range(15):
+    obs, rew, done, extras = env.step(0.3 * torch.randn(N, 12, generator=gen))
+    assert torch.isfinite(rew).all() and (rew >= 0).all(), "EP clips the total reward at zero"
+    assert (extras["cost"] == 0).all()
+    logs.update(extras["log"])
+    for v in obs.values():
+      assert torch.isfinite(v).all()
+  terms = env.reward_terms()
+  assert set(terms) == set(P.TERMS) and all(v.shape == (N,) for v in terms.values())
+  assert (terms["tracking_yaw"] > 0).all() and (terms["torques"] > 0).all()
+  assert "/health/bad_worlds_total" in logs
+
+
+def test_evaluate_teacher_counts_per_kind_and_level():
+  task = NavTaskConfig(episode_length_s=0.3, timer_randomization_s=0.0, max_roll=1.5, max_pitch=1.5,
+                       terminate_on_trunk_contact=False)
+  e = make_env(task=task, curriculum=CurriculumConfig(enabled=False))
+  res = evaluate_teacher(e, lambda obs: torch.zeros(N, 12), episodes=8)
+  assert res["complete"] and res["episodes"] == 8 and res["episodes_per_world"] == 2
+  per = [s for kind in res["by_terrain"].values() for s in kind.values()]
+  assert sum(s["episodes"] for s in per) == 8
+  assert set(res["by_terrain"]) <= {"flat", "hurdles"}
+  assert all(lvl in (0, 1) for kind in res["by_terrain"].values() for lvl in kind)
+  assert res["fall_rate"] == 0.0 and res["success_rate"] == 0.0  # standing still: time-outs
+  assert 0.0 <= res["waypoint_fraction"] < 0.2
+  lo, hi = res["fall_rate_ci95"]
+  assert lo == 0.0 and 0.2 < hi < 0.5  # Wilson interval of 0 falls in 8 episodes: [0, 0.324]
+
+
+def test_state_dict_resumes_bit_exactly():
+  a = make_env()
+  gen = torch.Generator().manual_seed(0)
+  acts = [0.5 * torch.randn(N, 12, generator=gen) for _ in range(24)]
+  for x in acts[:8]:
+    a.step(x)
+  state = a.state_dict()
+  out_a = [a.step(x) for x in acts[8:]]
+  b = make_env()
+  b.load_state_dict(state)
+  out_b = [b.step(x) for x in acts[8:]]
+  for (oa, ra, da, _), (ob, rb, db, _) in zip(out_a, out_b):
+    for k in oa.keys():
+      assert torch.equal(oa[k], ob[k]), k
+    assert torch.equal(ra, rb) and torch.equal(da, db)
+  assert torch.equal(a.curriculum.level, b.curriculum.level) and torch.equal(a.wp_idx, b.wp_idx)
+  assert torch.equal(a._body_mass, b._body_mass)
