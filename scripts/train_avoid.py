@@ -22,12 +22,12 @@ from parkoursafe.config import bounded
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
 from parkoursafe.eval.avoid_eval import collect_episodes, file_sha256, format_markdown, summarize, write_episodes_csv
 from parkoursafe.eval.plots import plot_curves, read_scalars
+from parkoursafe.rl import PPOLagrangianRunner
+from parkoursafe.sim.simulator import resolve_device
+from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device,
+                                     resume_and_learn, run_folder, snapshot_config)
 
 CURVE_TAGS = ("Train/mean_reward", "Safety/episode_cost", "Safety/lambda", "/episode/reached_goal", "/episode/collided")
-from parkoursafe.rl import PPOLagrangianRunner, find_latest_checkpoint
-from parkoursafe.sim.simulator import resolve_device
-from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device, run_folder,
-                                     snapshot_config)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,15 +60,7 @@ def main(argv=None) -> dict:
   env = AvoidEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
   runner = PPOLagrangianRunner(env, dict(cfg.train), log_dir=str(run_dir) if rank == 0 else None,
                                device=str(env.device))
-  if args.resume:
-    ckpt = Path(args.resume) if Path(args.resume).is_file() else find_latest_checkpoint(run_dir)
-    if ckpt is None:
-      raise FileNotFoundError(f"--resume {args.resume}: no model_*.pt checkpoint in {run_dir}")
-    runner.load(str(ckpt))
-    print(f"resumed from {ckpt} (iteration {runner.current_learning_iteration})", flush=True)
-  total = args.iterations or cfg.iterations
-  remaining = max(0, total - runner.current_learning_iteration)
-  summary = runner.learn(remaining, max_minutes=args.max_minutes)
+  summary = resume_and_learn(runner, args, run_dir, args.iterations or cfg.iterations)
   if rank != 0:
     return {"rank": rank, "iterations_done": summary.iterations_done}
   result = {"world_size": world,

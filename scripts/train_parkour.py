@@ -25,11 +25,10 @@ from typing import Any
 
 from parkoursafe.config import bounded, load
 from parkoursafe.envs.parkour import ParkourEnv, ParkourEnvConfig, evaluate_teacher
-from parkoursafe.rl import find_latest_checkpoint
 from parkoursafe.rl.parkour_runner import ROARunner
 from parkoursafe.sim.simulator import resolve_device
-from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device, run_folder,
-                                     snapshot_config)
+from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device,
+                                     resume_and_learn, run_folder, snapshot_config)
 
 EVAL_SEED = 12345  # evaluation worlds never share the training seed
 
@@ -57,15 +56,7 @@ def train_teacher(args) -> dict:
 
   env = ParkourEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
   runner = ROARunner(env, dict(cfg.train), log_dir=str(run_dir) if rank == 0 else None, device=str(env.device))
-  if args.resume:
-    ckpt = Path(args.resume) if Path(args.resume).is_file() else find_latest_checkpoint(run_dir)
-    if ckpt is None:
-      raise FileNotFoundError(f"--resume {args.resume}: no model_*.pt checkpoint in {run_dir}")
-    runner.load(str(ckpt))
-    print(f"resumed from {ckpt} (iteration {runner.current_learning_iteration})", flush=True)
-  total = args.iterations or cfg.iterations
-  remaining = max(0, total - runner.current_learning_iteration)
-  summary = runner.learn(remaining, max_minutes=args.max_minutes)
+  summary = resume_and_learn(runner, args, run_dir, args.iterations or cfg.iterations)
   if rank != 0:
     return {"rank": rank, "iterations_done": summary.iterations_done}
   result = {

@@ -70,3 +70,18 @@ def override_num_envs(cfg, num_envs: int | None):
   if num_envs is None:
     return cfg
   return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, num_envs=num_envs))
+
+
+def resume_and_learn(runner, args, run_dir: Path, total_iterations: int):
+  """Loads the latest checkpoint of a resumed run, then trains up to `total_iterations` in all,
+  within --max-minutes. Returns the runner's LearnSummary."""
+  from parkoursafe.rl import find_latest_checkpoint
+
+  if args.resume:
+    ckpt = Path(args.resume) if Path(args.resume).is_file() else find_latest_checkpoint(run_dir)
+    if ckpt is None:
+      raise FileNotFoundError(f"--resume {args.resume}: no model_*.pt checkpoint in {run_dir}")
+    runner.load(str(ckpt))
+    print(f"resumed from {ckpt} (iteration {runner.current_learning_iteration})", flush=True)
+  remaining = max(0, total_iterations - runner.current_learning_iteration)
+  return runner.learn(remaining, max_minutes=args.max_minutes)
