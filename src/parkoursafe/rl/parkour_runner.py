@@ -28,7 +28,7 @@ import parkoursafe
 from parkoursafe.config import to_dict
 from parkoursafe.rl.checkpoint import CheckpointError, CheckpointNotFoundError, plain, restore_rng_state
 from parkoursafe.rl.roa import ROAPPO
-from parkoursafe.rl.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, seed_everything
+from parkoursafe.rl.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, _fmt, seed_everything
 
 __all__ = ["ROARunner", "ROA_CHECKPOINT_FORMAT", "load_roa_checkpoint"]
 
@@ -66,37 +66,13 @@ def load_roa_checkpoint(path: str | os.PathLike, map_location=None) -> dict:
 class ROALogger(SafeLogger):
   """SafeLogger with ROA's scalars (``ROA/*``) and progress line."""
 
-  def log_iteration(self, it, start_it, total_it, collect_time, learn_time, loss_dict, safety, learning_rate,
-                    action_std, eta_s=0.0) -> None:
-    collection_size = self.cfg["num_steps_per_env"] * self.num_envs * self.gpu_world_size
-    iteration_time = collect_time + learn_time
-    self.tot_timesteps += collection_size
-    self.tot_time += iteration_time
-    fps = collection_size / max(iteration_time, 1e-9)
-    mean_reward, mean_length = self.reward_tracker.mean(), self.length_tracker.mean()
-    if self.writer is not None:
-      w = self.writer
-      self._log_extras(it)
-      for key, value in loss_dict.items():
-        if value is not None:
-          w.add_scalar(f"Loss/{key}", value, it)
-      w.add_scalar("Loss/learning_rate", learning_rate, it)
-      w.add_scalar("Policy/mean_std", action_std.mean().item(), it)
-      w.add_scalar("Perf/total_fps", fps, it)
-      w.add_scalar("Perf/collection_time", collect_time, it)
-      w.add_scalar("Perf/learning_time", learn_time, it)
-      if mean_reward is not None:
-        w.add_scalar("Train/mean_reward", mean_reward, it)
-        w.add_scalar("Train/mean_episode_length", mean_length, it)
-      for key, value in safety.items():
-        if value is not None:
-          w.add_scalar(f"ROA/{key}", value, it)
-    if self.print_progress and not self.disable_logs:
-      fmt = lambda v, spec: "n/a" if v is None else format(v, spec)  # noqa: E731
-      print(f"[{it}/{total_it}] {fps:,.0f} steps/s | reward {fmt(mean_reward, '.3f')} | "
-            f"ep len {fmt(mean_length, '.0f')} | ROA lambda {safety.get('lambda', float('nan')):.3f} "
-            f"gap {fmt(safety.get('latent_gap'), '.4f')} adapt {fmt(safety.get('adaptation_loss'), '.4f')} | "
-            f"ETA {datetime.timedelta(seconds=int(eta_s))}", flush=True)
+  scalar_prefix = "ROA"
+
+  def _progress_line(self, it, total_it, fps, mean_reward, mean_length, loss_dict, safety, eta_s) -> str:
+    return (f"[{it}/{total_it}] {fps:,.0f} steps/s | reward {_fmt(mean_reward, '.3f')} | "
+            f"ep len {_fmt(mean_length, '.0f')} | ROA lambda {safety.get('lambda', float('nan')):.3f} "
+            f"gap {_fmt(safety.get('latent_gap'), '.4f')} adapt {_fmt(safety.get('adaptation_loss'), '.4f')} | "
+            f"ETA {datetime.timedelta(seconds=int(eta_s))}")
 
 
 class ROARunner(PPOLagrangianRunner):

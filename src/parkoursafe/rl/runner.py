@@ -99,7 +99,9 @@ def seed_everything(seed: int) -> None:
 
 class SafeLogger(Logger):
   """rsl-rl's Logger (writer set-up, code state, uploads) with sync-free episode statistics and a
-  one-line progress print plus the Safety/* scalars."""
+  one-line progress print plus the algorithm's scalars (``<scalar_prefix>/*``)."""
+
+  scalar_prefix = "Safety"
 
   def __init__(self, *args, episode_window: int = 1, print_progress: bool = True, **kwargs) -> None:
     super().__init__(*args, **kwargs)
@@ -153,7 +155,6 @@ class SafeLogger(Logger):
     self.tot_time += iteration_time
     fps = collection_size / max(iteration_time, 1e-9)
     mean_reward, mean_length = self.reward_tracker.mean(), self.length_tracker.mean()
-    j_c, lam = safety.get("episode_cost"), safety.get("lambda", float("nan"))
     if self.writer is not None:
       w = self.writer
       self._log_extras(it)
@@ -170,16 +171,22 @@ class SafeLogger(Logger):
         w.add_scalar("Train/mean_episode_length", mean_length, it)
       for key, value in safety.items():
         if value is not None:
-          w.add_scalar(f"Safety/{key}", value, it)
+          w.add_scalar(f"{self.scalar_prefix}/{key}", value, it)
     if self.print_progress and not self.disable_logs:
-      fmt = lambda v, spec: "n/a" if v is None else format(v, spec)  # noqa: E731
-      print(
-        f"[{it}/{total_it}] {fps:,.0f} steps/s | reward {fmt(mean_reward, '.3f')} | "
-        f"J_c {fmt(j_c, '.3f')} (limit {safety.get('cost_limit', float('nan')):g}) | lambda {lam:.4f} | "
-        f"cost-value loss {fmt(loss_dict.get('cost_value'), '.4g')} | "
-        f"ETA {datetime.timedelta(seconds=int(eta_s))}",
-        flush=True,
-      )
+      print(self._progress_line(it, total_it, fps, mean_reward, mean_length, loss_dict, safety, eta_s), flush=True)
+
+  def _progress_line(self, it, total_it, fps, mean_reward, mean_length, loss_dict, safety, eta_s) -> str:
+    j_c, lam = safety.get("episode_cost"), safety.get("lambda", float("nan"))
+    return (
+      f"[{it}/{total_it}] {fps:,.0f} steps/s | reward {_fmt(mean_reward, '.3f')} | "
+      f"J_c {_fmt(j_c, '.3f')} (limit {safety.get('cost_limit', float('nan')):g}) | lambda {lam:.4f} | "
+      f"cost-value loss {_fmt(loss_dict.get('cost_value'), '.4g')} | "
+      f"ETA {datetime.timedelta(seconds=int(eta_s))}"
+    )
+
+
+def _fmt(value, spec: str) -> str:
+  return "n/a" if value is None else format(value, spec)
 
 
 def _non_plain_leaves(obj, path: str) -> list[str]:
