@@ -17,6 +17,10 @@ env:
         x_range: [3.0, 5.2]
         y_offset: [-0.3, 0.3]
         goal_x: 8.0
+  reward:
+    # legged_gym's only_positive_rewards: the first CPU run (assets/policies/avoid_cpu64_untrained)
+    # learned to dive because its per-step reward was negative and a fall ended it
+    only_positive_rewards: true
   task:
     episode_length_s: 9.0
     timer_randomization_s: 2.0

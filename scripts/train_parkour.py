@@ -1,5 +1,7 @@
 """Trains the parkour policy (paper Sec. III-B). Phase 1, the teacher: PPO + ROA with scan dots and
-privileged physics on the terrain curriculum (Extreme Parkour).
+privileged physics on the terrain curriculum (Extreme Parkour). Phase 2, the depth student: DAgger
+distillation of the teacher into a depth + proprioception GRU policy (`--phase student`). And
+Depth2Ray (Sec. III-D): depth -> 2-D ray fan for the avoid policy (`--phase depth2ray`).
 
   python scripts/train_parkour.py --phase teacher --config configs/train_parkour_teacher.yaml
       [--device cuda|cpu|auto] [--max-minutes M] [--resume RUN] [--iterations N] [--num-envs N]
@@ -12,6 +14,25 @@ exactly where RUN stopped. Under torchrun every rank simulates its own worlds; r
 checkpoints. `--eval-episodes N` then rolls the exported policy out on fresh worlds without the
 curriculum (every kind and level equally likely) and writes eval.json / eval.md: waypoints
 reached, fall and success rates per terrain kind and level, with episode counts and 95 % CIs.
+
+  python scripts/train_parkour.py --phase student --teacher TEACHER_RUN_OR_CKPT
+      [--config configs/train_parkour_student.yaml] [same options as above]
+
+The student (parkoursafe.rl.student / distill) drives, the teacher's ROA actor labels; checkpoints
+model_<k>.pt (format parkoursafe.depth_student, exact resume; --resume needs no --teacher, the
+checkpoint names it), exported/student.pt and exported/depth_encoder.pt (TorchScript; the
+selector's depth latents). `--eval-episodes N`: student and teacher on the same eval worlds ->
+eval.json / eval.md (waypoint fraction and fall rate, with the difference).
+
+  python scripts/train_parkour.py --phase depth2ray [--config configs/train_depth2ray.yaml]
+      [--avoid-policy assets/policies/NAME/policy.pt] [--device] [--max-minutes] [--resume RUN]
+      [--num-envs N] [--iterations EPOCHS] [--eval-episodes N]
+
+Collects (depth frame(s), privileged ray fan) pairs on avoid tracks (actions from --avoid-policy,
+else smooth random actions), saved as dataset.pt (a resumed run reuses it), trains Depth2Ray,
+writes depth2ray.pt and depth2ray_eval.json (held-out worlds: ray error in metres per ray and
+overall). With --avoid-policy and --eval-episodes N, the avoid policy runs from Depth2Ray's rays and
+from privileged rays on the same eval worlds -> avoid_depth_eval.json / .md (success-rate difference).
 """
 
 from __future__ import annotations
@@ -24,7 +45,10 @@ from pathlib import Path
 from typing import Any
 
 from parkoursafe.config import bounded, load
-from parkoursafe.envs.parkour import ParkourEnv, ParkourEnvConfig, evaluate_teacher
+from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
+from parkoursafe.envs.parkour import PROPRIO_SLICES, ParkourEnv, ParkourEnvConfig, evaluate_teacher
+from parkoursafe.rl.depth2ray import Depth2RayConfig
+from parkoursafe.rl.distill import DistillConfig
 from parkoursafe.rl.parkour_runner import ROARunner
 from parkoursafe.sim.simulator import resolve_device
 from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device,
@@ -113,15 +137,251 @@ def format_markdown(res: dict, title: str) -> str:
   return "\n".join(lines) + "\n"
 
 
+# ------------------------------------------------------------------------------------------ phase 2: student
+@dataclasses.dataclass(frozen=True)
+class TrainParkourStudentConfig:
+  env: ParkourEnvConfig = dataclasses.field(default_factory=ParkourEnvConfig)  # obs.use_depth must be on
+  iterations: int = bounded(2000, 1, None)
+  distill: DistillConfig = dataclasses.field(default_factory=DistillConfig)
+
+
+def train_student(args) -> dict:
+  from parkoursafe.rl.distill import DistillRunner, load_teacher
+  from parkoursafe.rl.student import load_student_checkpoint
+
+  cfg = override_num_envs(load(TrainParkourStudentConfig, args.config), args.num_envs)
+  if distributed_rank()[2] > 1:
+    raise ValueError("--phase student runs on one process (no torchrun)")
+  if not cfg.env.obs.use_depth:
+    raise ValueError(f"{args.config}: env.obs.use_depth must be true for the depth student")
+  yaw = (PROPRIO_SLICES["delta_yaw"].start, PROPRIO_SLICES["delta_next_yaw"].stop)
+  if tuple(cfg.distill.student.yaw_slots) != yaw:
+    raise ValueError(f"{args.config}: distill.student.yaw_slots must be {list(yaw)} (ParkourEnv's PROPRIO_LAYOUT)")
+  device = resolve_device(args.device)
+  run_dir = run_folder(args)
+  ckpt = _latest_checkpoint(run_dir) if args.resume else None
+  teacher_path = args.teacher
+  if teacher_path is None and ckpt is not None:
+    teacher_path = load_student_checkpoint(ckpt, map_location="cpu")["teacher"].get("path")
+  if teacher_path is None:
+    raise ValueError("--phase student needs --teacher TEACHER_RUN_OR_CHECKPOINT")
+  if args.eval_only:
+    if not args.resume:
+      raise ValueError("--eval-only needs --resume RUN")
+    return evaluate_student(run_dir, cfg, device, args.eval_episodes or 600, teacher_path)
+  snapshot_config(run_dir, args.config, cfg)
+  env = ParkourEnv(cfg.env, device=device)
+  teacher_actor, teacher_info = load_teacher(teacher_path, env.get_observations(), device)
+  latent = cfg.distill.teacher_latent
+  runner = DistillRunner(env, lambda obs: teacher_actor.act_inference(obs, latent=latent), cfg.distill,
+                         log_dir=str(run_dir), device=str(env.device), teacher_info=teacher_info)
+  if ckpt is not None:
+    runner.load(ckpt)
+    print(f"resumed from {ckpt} (iteration {runner.current_learning_iteration})", flush=True)
+  total = args.iterations or cfg.iterations
+  summary = runner.learn(max(0, total - runner.current_learning_iteration), max_minutes=args.max_minutes)
+  result = {
+    "phase": "student", "run_dir": str(run_dir), "device": device, "teacher": teacher_info,
+    "iterations_done": summary.iterations_done, "total_iterations": summary.total_iterations,
+    "stopped_by_time_limit": summary.stopped_by_time_limit, "elapsed_s": round(summary.elapsed_s, 1),
+    "checkpoint": str(summary.checkpoint), "exported": {k: str(v) for k, v in summary.exported.items()},
+    "env_steps": runner.tot_steps,
+  }
+  (run_dir / "last_run.json").write_text(json.dumps(result, indent=2))
+  print(json.dumps(result), flush=True)
+  if args.eval_episodes:
+    result["eval"] = evaluate_student(run_dir, cfg, device, args.eval_episodes, teacher_path)
+  return result
+
+
+def _latest_checkpoint(run_dir: Path) -> Path:
+  from parkoursafe.rl import find_latest_checkpoint
+
+  ckpt = find_latest_checkpoint(run_dir)
+  if ckpt is None:
+    raise FileNotFoundError(f"--resume {run_dir}: no model_*.pt checkpoint")
+  return ckpt
+
+
+def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str, episodes: int, teacher_path) -> dict:
+  """Student (latest checkpoint) and teacher (history latent) on eval worlds of the same seed and config
+  (no curriculum) -> eval.json / eval.md, with the student-minus-teacher differences."""
+  from parkoursafe.rl.distill import load_teacher
+  from parkoursafe.rl.student import ParkourPolicy
+
+  ckpt = _latest_checkpoint(run_dir)
+  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes),
+                                curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False))
+  student = ParkourPolicy.load(ckpt, device=device)
+  env = ParkourEnv(env_cfg, device=device)
+  first = [True]
+
+  def student_policy(obs):  # evaluate_teacher does not pass dones: read them from the env's last step
+    if first[0]:
+      student.reset(None)
+      first[0] = False
+    else:
+      student.reset(env.extras["episode_end"]["done"])
+    return student.act(obs)
+
+  res_s = evaluate_teacher(env, student_policy, episodes)
+  env = ParkourEnv(env_cfg, device=device)
+  teacher_actor, teacher_info = load_teacher(teacher_path, env.get_observations(), device)
+  res_t = evaluate_teacher(env, lambda obs: teacher_actor.act_inference(obs, latent="history"), episodes)
+  res = {"student": res_s, "teacher": res_t, "student_checkpoint": str(ckpt), "teacher_checkpoint": teacher_info,
+         "difference_student_minus_teacher": {k: res_s[k] - res_t[k] for k in ("waypoint_fraction", "fall_rate",
+                                                                                "success_rate")},
+         "seed": EVAL_SEED, "device": device, "num_envs": env.num_envs,
+         "note": "same eval seed and terrain bank; first episodes of each world share terrains, later ones follow "
+                 "each policy's reset times"}
+  (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
+  d = res["difference_student_minus_teacher"]
+  md = (format_markdown(dict(res_s, seed=EVAL_SEED), f"parkour student, {run_dir.name}") + "\n"
+        + format_markdown(dict(res_t, seed=EVAL_SEED), f"parkour teacher (history latent), {Path(teacher_info['path']).name}")
+        + f"\nstudent - teacher: waypoint fraction {100 * d['waypoint_fraction']:+.1f} pp, fall rate "
+          f"{100 * d['fall_rate']:+.1f} pp, success rate {100 * d['success_rate']:+.1f} pp\n")
+  (run_dir / "eval.md").write_text(md)
+  print(md, flush=True)
+  return res
+
+
+# ------------------------------------------------------------------------------------------ Depth2Ray
+@dataclasses.dataclass(frozen=True)
+class Depth2RayDataConfig:
+  num_samples: int = bounded(200000, 2, None)  # (frame, rays) pairs, one per world and refresh
+  val_fraction: float = bounded(0.2, 0.0, 0.9)  # held-out worlds
+  random_action_scale: float = bounded(0.3, 0.0, None)  # without --avoid-policy: smooth random actions
+
+
+@dataclasses.dataclass(frozen=True)
+class Depth2RayTrainConfig:
+  epochs: int = bounded(30, 1, None)
+  batch_size: int = bounded(512, 2, None)
+  learning_rate: float = bounded(1e-3, 0.0, None)
+  seed: int = bounded(0, 0, None)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainDepth2RayConfig:
+  env: AvoidEnvConfig = dataclasses.field(default_factory=AvoidEnvConfig)  # obs.use_depth must be on
+  model: Depth2RayConfig = dataclasses.field(default_factory=Depth2RayConfig)
+  data: Depth2RayDataConfig = dataclasses.field(default_factory=Depth2RayDataConfig)
+  train: Depth2RayTrainConfig = dataclasses.field(default_factory=Depth2RayTrainConfig)
+
+
+def train_depth2ray(args) -> dict:
+  import torch
+
+  from parkoursafe.rl.checkpoint import CheckpointError
+  from parkoursafe.rl.depth2ray import (Depth2Ray, collect_depth_rays, fit_depth2ray, ray_errors_m, save_depth2ray,
+                                        split_by_world)
+
+  cfg = override_num_envs(load(TrainDepth2RayConfig, args.config), args.num_envs)
+  if not cfg.env.obs.use_depth or cfg.env.obs.ray_source != "privileged":
+    raise ValueError(f"{args.config}: env.obs.use_depth must be true and env.obs.ray_source privileged")
+  m, d, r = cfg.model, cfg.env.depth, cfg.env.rays
+  if (m.depth_height, m.depth_width, m.num_rays) != (d.out_height, d.out_width, r.num_rays):
+    raise ValueError(f"{args.config}: model takes {m.depth_height}x{m.depth_width} -> {m.num_rays} rays, the env gives "
+                     f"{d.out_height}x{d.out_width} -> {r.num_rays}")
+  device = resolve_device(args.device)
+  run_dir = run_folder(args)
+  if args.eval_only:
+    return evaluate_avoid_from_depth(run_dir, cfg, device, args.eval_episodes or 200, args.avoid_policy)
+  snapshot_config(run_dir, args.config, cfg)
+  torch.manual_seed(cfg.train.seed)
+  data_path = run_dir / "dataset.pt"
+  policy = torch.jit.load(args.avoid_policy, map_location=device) if args.avoid_policy else None
+  if args.resume and data_path.is_file():
+    try:
+      data = torch.load(data_path, weights_only=True)
+    except Exception as e:
+      raise CheckpointError(f"could not read the Depth2Ray dataset {data_path} [{type(e).__name__}]") from e
+    print(f"reusing {len(data['rays'])} samples of {data_path}", flush=True)
+  else:
+    env = AvoidEnv(cfg.env, device=device)
+    data = collect_depth_rays(env, cfg.data.num_samples, m.frames, policy=policy, seed=cfg.train.seed,
+                              action_scale=cfg.data.random_action_scale)
+    data["actions"] = "avoid policy " + args.avoid_policy if policy is not None else "smooth random actions"
+    data["num_envs"] = env.num_envs
+    torch.save(data, data_path)
+    del env
+  tr, va = split_by_world(data["world"], int(data["num_envs"]), cfg.data.val_fraction)
+  model = Depth2Ray(m).to(device)
+  if args.resume and (run_dir / "depth2ray.pt").is_file():
+    from parkoursafe.rl.depth2ray import load_depth2ray
+
+    model.load_state_dict(load_depth2ray(run_dir / "depth2ray.pt", map_location=device).state_dict())
+  fit = fit_depth2ray(model, (data["depth"][tr], data["rays"][tr]), (data["depth"][va], data["rays"][va]),
+                      args.iterations or cfg.train.epochs, cfg.train.batch_size, cfg.train.learning_rate,
+                      device=device, seed=cfg.train.seed, max_minutes=args.max_minutes)
+  errors = ray_errors_m(model, data["depth"][va], data["rays"][va], device=device)
+  # the trivial baseline: always predict the mean training rays (how much does depth help?)
+  mean_rays = data["rays"][tr].mean(0, keepdim=True)
+  base = (torch.exp2(mean_rays) - torch.exp2(data["rays"][va])).abs().mean(0)
+  result = {"phase": "depth2ray", "run_dir": str(run_dir), "device": device, "data_actions": data["actions"],
+            "train_samples": int(tr.sum()), "val_samples": int(va.sum()), "split": "by world",
+            "val_ray_error": errors, "mean_rays_baseline_mae_m": float(base.mean()),
+            "mean_rays_baseline_mae_m_per_ray": base.tolist(), **fit}
+  save_depth2ray(model, run_dir / "depth2ray.pt", {"eval": errors})
+  (run_dir / "depth2ray_eval.json").write_text(json.dumps(result, indent=2))
+  print(json.dumps({k: v for k, v in result.items() if k != "history"}), flush=True)
+  if args.eval_episodes:
+    if not args.avoid_policy:
+      raise ValueError("--eval-episodes with --phase depth2ray needs --avoid-policy")
+    result["avoid_eval"] = evaluate_avoid_from_depth(run_dir, cfg, device, args.eval_episodes, args.avoid_policy)
+  return result
+
+
+def evaluate_avoid_from_depth(run_dir: Path, cfg: TrainDepth2RayConfig, device: str, episodes: int, avoid_policy) -> dict:
+  """The avoid policy with Depth2Ray's rays vs the privileged rays, same eval seed and tracks ->
+  avoid_depth_eval.json / .md: success rates with Wilson CIs and their difference."""
+  import torch
+
+  from parkoursafe.eval.avoid_eval import collect_episodes, file_sha256, summarize
+  from parkoursafe.eval.avoid_eval import format_markdown as avoid_markdown
+  from parkoursafe.rl.depth2ray import DepthRays, load_depth2ray
+
+  if not avoid_policy:
+    raise ValueError("the avoid-from-depth evaluation needs --avoid-policy")
+  policy = torch.jit.load(str(avoid_policy), map_location=device)
+  model = load_depth2ray(run_dir / "depth2ray.pt", map_location=device)
+  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes))
+  out = {}
+  for source in ("privileged", "depth"):
+    c = dataclasses.replace(env_cfg, obs=dataclasses.replace(env_cfg.obs, ray_source=source))
+    env = AvoidEnv(c, device=device, depth_to_rays=DepthRays(model) if source == "depth" else None)
+    out[source] = summarize(collect_episodes(env, policy, episodes))
+  diff = out["depth"]["success_rate"][0] - out["privileged"]["success_rate"][0]
+  res = {"privileged_rays": out["privileged"], "depth2ray_rays": out["depth"], "success_rate_difference": diff,
+         "avoid_policy": str(avoid_policy), "avoid_policy_sha256": file_sha256(avoid_policy),
+         "depth2ray": str(run_dir / "depth2ray.pt"), "seed": EVAL_SEED}
+  (run_dir / "avoid_depth_eval.json").write_text(json.dumps(res, indent=2))
+  md = (avoid_markdown(out["privileged"], "avoid policy, privileged rays") + "\n"
+        + avoid_markdown(out["depth"], "avoid policy, Depth2Ray rays from depth")
+        + f"\nsuccess rate, depth - privileged: {100 * diff:+.1f} pp\n")
+  (run_dir / "avoid_depth_eval.md").write_text(md)
+  print(md, flush=True)
+  return res
+
+
+PHASE_DEFAULTS = {"teacher": ("configs/train_parkour_teacher.yaml", "runs/parkour_teacher"),
+                  "student": ("configs/train_parkour_student.yaml", "runs/parkour_student"),
+                  "depth2ray": ("configs/train_depth2ray.yaml", "runs/depth2ray")}
+
+
 def main(argv=None) -> dict:
   ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-  ap.add_argument("--phase", choices=["teacher"], default="teacher",
-                  help="training phase (phase 2, the depth student, is a later issue)")
-  add_common_args(ap, "configs/train_parkour_teacher.yaml", "runs/parkour_teacher")
+  ap.add_argument("--phase", choices=list(PHASE_DEFAULTS), default="teacher", help="what to train")
+  add_common_args(ap, None, None)
   ap.add_argument("--eval-episodes", type=int, default=0, help="evaluate the exported policy on this many episodes")
   ap.add_argument("--eval-only", action="store_true", help="with --resume: only evaluate the run's exported policy")
+  ap.add_argument("--teacher", default=None, help="student: the teacher run folder or checkpoint (model_*.pt)")
+  ap.add_argument("--avoid-policy", default=None, help="depth2ray: avoid policy TorchScript (policy.pt) for data/eval")
   args = ap.parse_args(argv)
-  return train_teacher(args)
+  config, root = PHASE_DEFAULTS[args.phase]
+  args.config = args.config or config
+  args.run_root = args.run_root or root
+  return {"teacher": train_teacher, "student": train_student, "depth2ray": train_depth2ray}[args.phase](args)
 
 
 if __name__ == "__main__":

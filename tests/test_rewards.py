@@ -93,3 +93,15 @@ def test_eq10_11_15_weighted_sums():
   reg = -2 - 0.05 - 20 - 0.0005 - 20 - 0.0005 - 20 - 20 - 2e-7 - 4e-6 - 20
   assert R.regularization_reward(terms, cfg).item() == pytest.approx(reg)
   assert R.total_reward(terms, cfg).item() == pytest.approx(130 + reg)
+
+
+def test_step_reward_scales_by_dt_and_clips_only_when_asked():
+  import dataclasses
+  terms = {n: torch.zeros(2) for n in R.TASK_TERMS + R.REG_TERMS}
+  terms["agile"] = torch.tensor([1.0, 0.0])  # +10 per second
+  terms["fly"] = torch.tensor([0.0, 1.0])  # -20 per second
+  cfg = R.AvoidRewardConfig()
+  assert R.step_reward(terms, cfg, 0.02).tolist() == pytest.approx([0.2, -0.4])
+  clipped = dataclasses.replace(cfg, only_positive_rewards=True)
+  assert R.step_reward(terms, clipped, 0.02).tolist() == pytest.approx([0.2, 0.0])
+  assert R.step_reward(terms, dataclasses.replace(cfg, scale_by_dt=False), 0.02).tolist() == pytest.approx([10.0, -20.0])

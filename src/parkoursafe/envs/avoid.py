@@ -5,7 +5,12 @@ positions (minus the default pose) and velocities, the last action, the goal in 
 frame, the goal-heading error, the remaining time, and the 2-D ray fan, log-encoded once.
 The critic ("critic") also gets the base linear velocity, base height and foot contacts.
 `ray_source` selects where the actor's rays come from: the simulator's exact ray fan
-("privileged") or a Depth2Ray network run on the depth camera ("depth", student issue).
+("privileged") or a callable `depth_to_rays(env) -> (N, 11)` encoded rays, typically a Depth2Ray
+network run on the depth camera ("depth"). With ``obs.use_depth`` the env owns a DepthCamera
+(``env.depth_camera``, refreshed at its rate, reset with the worlds) and the observations have a
+group "depth": (N, H, W) normalised frames as the camera delivers them; ``env.depth_refreshed``
+tells whether this step's update rendered a new frame (python bool; reset worlds always get one).
+The 57-D actor observation is built by `avoid_policy_observation`, shared with ParkourEnv.
 Reward: Eq. 10-15; cost: Eq. 16 (per step, in `extras["cost"]`).
 """
 
@@ -20,7 +25,7 @@ from parkoursafe.config import bounded, choice
 from parkoursafe.envs import rewards as R
 from parkoursafe.envs.nav import NavigationEnv, NavTaskConfig
 from parkoursafe.robot.a1 import RobotConfig, default_joint_pos
-from parkoursafe.sensors import ContactSensor, ContactSensorConfig, RayFan, RayFanConfig
+from parkoursafe.sensors import ContactSensor, ContactSensorConfig, DepthCamera, DepthCameraConfig, RayFan, RayFanConfig
 from parkoursafe.sim.config import SimConfig
 from parkoursafe.terrain.config import TerrainBankConfig
 
@@ -32,6 +37,7 @@ class AvoidObsConfig:
   goal_scale: float = bounded(0.2, 0.0, None)
   clip: float = bounded(100.0, 0.0, None)
   ray_source: str = choice("privileged", ("privileged", "depth"))
+  use_depth: bool = False  # own a depth camera and add the obs group "depth" (needed by ray_source: depth)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +51,54 @@ class AvoidEnvConfig:
   reward: R.AvoidRewardConfig = dataclasses.field(default_factory=R.AvoidRewardConfig)
   rays: RayFanConfig = dataclasses.field(default_factory=RayFanConfig)
   contacts: ContactSensorConfig = dataclasses.field(default_factory=ContactSensorConfig)
+  depth: DepthCameraConfig = dataclasses.field(default_factory=DepthCameraConfig)  # used when obs.use_depth
   obs: AvoidObsConfig = dataclasses.field(default_factory=AvoidObsConfig)
+
+
+AVOID_OBS_DIM = 3 + 3 + 12 + 12 + 12 + 2 + 1 + 1  # + the ray fan (11 by default): 57
+
+
+def avoid_policy_observation(env, rays_encoded: torch.Tensor, cfg: AvoidObsConfig | None = None) -> torch.Tensor:
+  """The avoid policy's actor observation (N, 46 + R), the one layout every env feeds it:
+  ang_vel*s (3) | gravity in the base frame (3) | q - q_default (12) | qd*s (12) | last action (12) |
+  goal in the base yaw frame * goal_scale (2) | goal-heading error (1) | time left / T (1) | rays (R),
+  clipped to +-clip. `env` is a NavigationEnv with `q_default` (AvoidEnv, ParkourEnv: their goal is the
+  track's final waypoint); `cfg` defaults to AvoidObsConfig() (the scales the avoid policy trains with)."""
+  o = cfg or AvoidObsConfig()
+  proprio = torch.cat([
+    env.base_ang_vel * o.ang_vel_scale,
+    env.projected_gravity,
+    env.sim.joint_pos - env.q_default,
+    env.sim.joint_vel * o.joint_vel_scale,
+    env.actions,
+  ], dim=1)
+  goal = torch.cat([
+    env.goal_in_base * o.goal_scale,
+    env.heading_error[:, None],
+    (env.time_left / env.task.episode_length_s)[:, None],
+  ], dim=1)
+  return torch.clamp(torch.cat([proprio, goal, rays_encoded], dim=1), -o.clip, o.clip)
+
+
+_DEPTH_STATE = ("ring", "image_wp", "pitch_wp", "reset_count", "frame_count")
+
+
+def depth_camera_state(camera: DepthCamera) -> dict:
+  """Everything a DepthCamera carries between steps (for exact resume)."""
+  import warp as wp
+
+  return {"steps": int(camera.steps), **{k: wp.to_torch(getattr(camera, k)).clone() for k in _DEPTH_STATE}}
+
+
+def load_depth_camera_state(camera: DepthCamera, state: dict) -> None:
+  import warp as wp
+
+  for k in _DEPTH_STATE:
+    dst = wp.to_torch(getattr(camera, k))
+    if tuple(state[k].shape) != tuple(dst.shape):
+      raise ValueError(f"depth camera state '{k}' has shape {tuple(state[k].shape)}, expected {tuple(dst.shape)}")
+    dst.copy_(state[k])
+  camera.steps = int(state["steps"])
 
 
 class AvoidEnv(NavigationEnv):
@@ -53,6 +106,9 @@ class AvoidEnv(NavigationEnv):
     self.env_cfg = cfg
     self._depth_to_rays = depth_to_rays
     self._sensors_ready = False
+    self.depth_camera: DepthCamera | None = None
+    self.depth_refreshed = False
+    self._camera_due = False  # set by step(): the camera updates once per step, after the physics
     super().__init__(cfg.sim, cfg.terrain, cfg.task, cfg.num_envs, device=device, seed=cfg.seed)
     self.cfg["env"] = dataclasses.asdict(cfg)
 
@@ -68,12 +124,23 @@ class AvoidEnv(NavigationEnv):
     as_t = lambda x: torch.tensor(x, dtype=torch.float32, device=self.device)  # noqa: E731
     self.q_lower, self.q_upper, self.qd_lim, self.tau_lim = map(as_t, (lim.q_lower, lim.q_upper, lim.qd_max, lim.tau_max))
     self.term_sums = torch.zeros(self.num_envs, len(R.TASK_TERMS + R.REG_TERMS) + 2, device=self.device)
+    if self.env_cfg.obs.use_depth:
+      self.depth_camera = DepthCamera(self.sim, self.env_cfg.depth)  # its constructor renders every world
+    elif self.env_cfg.obs.ray_source == "depth":
+      raise ValueError("obs.ray_source=depth needs obs.use_depth: true (the depth camera)")
     self._sensors_ready = True
 
   def _after_physics(self) -> None:
     self._ensure_sensors()
     self.rays.update()
     self.contacts.update()
+    if self._camera_due:  # not again after the resets inside a step (reset() renders those worlds)
+      self._camera_due = False
+      self.depth_refreshed = self.depth_camera.update() if self.depth_camera is not None else False
+
+  def step(self, actions: torch.Tensor):
+    self._camera_due = True
+    return super().step(actions)
 
   def trunk_contact(self) -> torch.Tensor:
     self._ensure_sensors()
@@ -82,48 +149,47 @@ class AvoidEnv(NavigationEnv):
   def _on_reset(self, mask: torch.Tensor) -> None:
     if self._sensors_ready:
       self.term_sums.masked_fill_(mask[:, None], 0.0)
+    if self.depth_camera is not None:  # the simulator has reset these worlds: fresh frames in every latency slot
+      self.depth_camera.reset(mask)
 
   def _episode_end_extra(self) -> dict:
     return {"cost": self.term_sums[:, -2].clone(), "collided": self.term_sums[:, -1] > 0}
 
   def _extra_state(self) -> dict:
     self._ensure_sensors()
-    return {"term_sums": self.term_sums.clone()}
+    out = {"term_sums": self.term_sums.clone()}
+    if self.depth_camera is not None:
+      out["depth_camera"] = depth_camera_state(self.depth_camera)
+    return out
 
   def _load_extra_state(self, state: dict) -> None:
     self.term_sums.copy_(state["term_sums"])
+    if self.depth_camera is not None:
+      if "depth_camera" not in state:
+        raise ValueError("env state has no depth camera state but this env has obs.use_depth on")
+      load_depth_camera_state(self.depth_camera, state["depth_camera"])
 
   # ------------------------------------------------------------------ observations
   def _observations(self):
     self._ensure_sensors()
     o = self.env_cfg.obs
-    t = self.task
     if o.ray_source == "depth":
       if self._depth_to_rays is None:
         raise ValueError("obs.ray_source=depth needs a depth_to_rays callable (a trained Depth2Ray model)")
       rays = self._depth_to_rays(self)
     else:
       rays = self.rays.encoded
-    proprio = torch.cat([
-      self.base_ang_vel * o.ang_vel_scale,
-      self.projected_gravity,
-      self.sim.joint_pos - self.q_default,
-      self.sim.joint_vel * o.joint_vel_scale,
-      self.actions,
-    ], dim=1)
-    goal = torch.cat([
-      self.goal_in_base * o.goal_scale,
-      self.heading_error[:, None],
-      (self.time_left / t.episode_length_s)[:, None],
-    ], dim=1)
-    policy = torch.clamp(torch.cat([proprio, goal, rays], dim=1), -o.clip, o.clip)
+    policy = avoid_policy_observation(self, rays, o)
     critic = torch.cat([
       policy,
       self.base_lin_vel * 2.0,
       (self.base_pos[:, 2] - self.bank_ground_z[self.sim.world_terrain])[:, None],
       self.contacts.foot_contact.float(),
     ], dim=1)
-    return self._obs_dict(policy=policy, critic=torch.clamp(critic, -o.clip, o.clip))
+    groups = dict(policy=policy, critic=torch.clamp(critic, -o.clip, o.clip))
+    if self.depth_camera is not None:
+      groups["depth"] = self.depth_camera.image.clone()  # the camera overwrites its buffer in place
+    return self._obs_dict(**groups)
 
   # ------------------------------------------------------------------ reward and cost
   def reward_terms(self) -> dict[str, torch.Tensor]:
@@ -157,7 +223,7 @@ class AvoidEnv(NavigationEnv):
     c = self.env_cfg.reward
     terms = self.reward_terms()
     scale = self.dt if c.scale_by_dt else 1.0
-    rew = R.total_reward(terms, c) * scale
+    rew = R.step_reward(terms, c, self.dt)
     c_col = R.collision_cost(self.contacts.body_collision)
     cost = R.total_cost(c_col, R.feet_collision_cost(self.contacts.foot_side_contact),
                         R.termination_cost(terminated, time_out))

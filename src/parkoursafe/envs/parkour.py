@@ -24,6 +24,17 @@ Observation groups (all flat (N, D) float tensors):
                  with the current proprio at reset), flattened
   lin_vel (3)    base linear velocity (base frame) * 2: critic only (EP's "priv_explicit")
 
+Optional sensors (off by default; the student, the selector and the evaluation turn them on):
+
+  depth (H, W)   with ``obs.use_depth``: the DepthCamera's delivered frames (``env.depth_camera``,
+                 cfg ``depth``), normalised to [-0.5, 0.5], refreshed every ``depth.update_every``
+                 steps with ``depth.latency`` refreshes of delay; reset worlds get a fresh frame.
+                 ``env.depth_refreshed`` (python bool) tells whether this step's update rendered.
+  rays (11)      with ``obs.use_rays``: the RayFan (``env.ray_fan``, cfg ``rays``), log-encoded
+  avoid (57)     with ``obs.use_rays``: the avoid policy's actor observation from
+                 `parkoursafe.envs.avoid.avoid_policy_observation` (scales ``avoid_obs``), whose
+                 goal is the track's final waypoint, so one env can drive either policy
+
 Reward: Extreme Parkour's terms (`parkoursafe.envs.parkour_rewards`), weighted, times dt,
 clipped at 0. There is no cost: ``extras["cost"]`` is zero. Terminations: roll/pitch beyond
 the limits, base too low (below the ground plane + min_base_height, or ``min_base_z`` below the
@@ -42,11 +53,13 @@ from tensordict import TensorDict
 
 from parkoursafe.config import bounded
 from parkoursafe.envs import parkour_rewards as P
+from parkoursafe.envs.avoid import AvoidObsConfig, avoid_policy_observation, depth_camera_state, load_depth_camera_state
 from parkoursafe.envs.curriculum import CurriculumConfig, TerrainCurriculum, promotion
 from parkoursafe.envs.math_utils import wrap_to_pi
 from parkoursafe.envs.nav import NavigationEnv, NavTaskConfig
 from parkoursafe.robot.a1 import RobotConfig, default_joint_pos
-from parkoursafe.sensors import ContactSensor, ContactSensorConfig, ScanDots, ScanDotsConfig
+from parkoursafe.sensors import (ContactSensor, ContactSensorConfig, DepthCamera, DepthCameraConfig, RayFan, RayFanConfig,
+                                 ScanDots, ScanDotsConfig)
 from parkoursafe.sim.config import SimConfig
 from parkoursafe.terrain.config import ObstacleTrackConfig, TerrainBankConfig, TerrainConfig
 
@@ -126,6 +139,8 @@ class ParkourObsConfig:
   scan_clip: float = bounded(1.0, 0.0, None)
   history_len: int = bounded(10, 1, 1000)
   clip: float = bounded(100.0, 0.0, None)
+  use_depth: bool = False  # depth camera + obs group "depth" (the student)
+  use_rays: bool = False  # ray fan + obs groups "rays" and "avoid" (the avoid policy, the selector)
 
 
 def _default_terrain() -> TerrainBankConfig:
@@ -148,6 +163,9 @@ class ParkourEnvConfig:
   reward: P.ParkourRewardConfig = dataclasses.field(default_factory=P.ParkourRewardConfig)
   scan: ScanDotsConfig = dataclasses.field(default_factory=ScanDotsConfig)
   contacts: ContactSensorConfig = dataclasses.field(default_factory=ContactSensorConfig)
+  depth: DepthCameraConfig = dataclasses.field(default_factory=DepthCameraConfig)  # used when obs.use_depth
+  rays: RayFanConfig = dataclasses.field(default_factory=RayFanConfig)  # used when obs.use_rays
+  avoid_obs: AvoidObsConfig = dataclasses.field(default_factory=AvoidObsConfig)  # scales of the "avoid" group
   obs: ParkourObsConfig = dataclasses.field(default_factory=ParkourObsConfig)
 
 
@@ -203,6 +221,10 @@ class ParkourEnv(NavigationEnv):
     self.env_cfg = cfg
     self._task_ready = False
     self._in_init = True
+    self.depth_camera: DepthCamera | None = None
+    self.ray_fan: RayFan | None = None
+    self.depth_refreshed = False
+    self._camera_due = False  # set by step(): the camera updates once per step, after the physics
     self._skip_curriculum_update = False
     fields = tuple(dict.fromkeys(tuple(cfg.sim.batched_model_fields) + DR_MODEL_FIELDS))
     sim_cfg = dataclasses.replace(cfg.sim, batched_model_fields=fields)
@@ -222,6 +244,10 @@ class ParkourEnv(NavigationEnv):
     cfg, dev, n, sim = self.env_cfg, self.device, self.num_envs, self.sim
     self.scan = ScanDots(sim, cfg.scan)
     self.contacts = ContactSensor(sim, cfg.contacts)
+    if cfg.obs.use_depth:
+      self.depth_camera = DepthCamera(sim, cfg.depth)  # its constructor renders every world
+    if cfg.obs.use_rays:
+      self.ray_fan = RayFan(sim, cfg.rays)
     rc = cfg.sim.robot if cfg.sim is not None else RobotConfig()
     self.q_default = torch.tensor(default_joint_pos(rc), dtype=torch.float32, device=dev)
     bank_t = self.bank.to_torch(dev)
@@ -318,6 +344,8 @@ class ParkourEnv(NavigationEnv):
     self.last_torques.masked_fill_(m1, 0.0)
     self.term_sums.masked_fill_(m1, 0.0)
     self._hist_pending |= m
+    if self.depth_camera is not None:  # the simulator has reset these worlds: fresh frames in every latency slot
+      self.depth_camera.reset(m)
 
   def _apply_model_params(self) -> None:
     """Writes every world's mass, COM and friction into the batched model fields."""
@@ -355,12 +383,18 @@ class ParkourEnv(NavigationEnv):
       due = (self.episode_length_buf > 0) & (self.episode_length_buf % self._resample_steps == 0)
       self.cmd_speed = torch.where(due, self._uniform(*self.env_cfg.parkour.speed_range), self.cmd_speed)
     c = self.env_cfg.parkour.clip_actions
+    self._camera_due = True
     return super().step(torch.clamp(actions, -c, c))
 
   def _after_physics(self) -> None:
     self._ensure_task()
     self.scan.update()
     self.contacts.update()
+    if self.ray_fan is not None:
+      self.ray_fan.update()
+    if self._camera_due:  # once per step (not again after the resets inside it: reset() renders those worlds)
+      self._camera_due = False
+      self.depth_refreshed = self.depth_camera.update() if self.depth_camera is not None else False
 
   def trunk_contact(self) -> torch.Tensor:
     self._ensure_task()
@@ -464,8 +498,14 @@ class ParkourEnv(NavigationEnv):
     history = self.history.flat()
     self.history.push(proprio)
     clip = lambda x: torch.clamp(x, -o.clip, o.clip)  # noqa: E731
-    return self._obs_dict(proprio=clip(proprio), scan=self.scan_observation(), priv=self.privileged_params(),
-                          history=clip(history), lin_vel=clip(self.base_lin_vel * o.lin_vel_scale))
+    groups = dict(proprio=clip(proprio), scan=self.scan_observation(), priv=self.privileged_params(),
+                  history=clip(history), lin_vel=clip(self.base_lin_vel * o.lin_vel_scale))
+    if self.depth_camera is not None:
+      groups["depth"] = self.depth_camera.image.clone()  # the camera overwrites its buffer in place
+    if self.ray_fan is not None:
+      groups["rays"] = self.ray_fan.encoded.clone()
+      groups["avoid"] = avoid_policy_observation(self, self.ray_fan.encoded, self.env_cfg.avoid_obs)
+    return self._obs_dict(**groups)
 
   # ---------------------------------------------------------------- reward
   def reward_terms(self) -> dict[str, torch.Tensor]:
@@ -517,8 +557,11 @@ class ParkourEnv(NavigationEnv):
   # ---------------------------------------------------------------- save / restore
   def _extra_state(self) -> dict:
     self._ensure_task()
-    return {"task": {k: getattr(self, k).clone() for k in self._TASK_STATE},
-            "curriculum": self.curriculum.state_dict(), "history": self.history.state_dict()}
+    out = {"task": {k: getattr(self, k).clone() for k in self._TASK_STATE},
+           "curriculum": self.curriculum.state_dict(), "history": self.history.state_dict()}
+    if self.depth_camera is not None:
+      out["depth_camera"] = depth_camera_state(self.depth_camera)
+    return out
 
   def _load_extra_state(self, state: dict) -> None:
     for k in self._TASK_STATE:
@@ -528,6 +571,10 @@ class ParkourEnv(NavigationEnv):
       setattr(self, k, state["task"][k].to(device=self.device, dtype=cur.dtype).clone())
     self.curriculum.load_state_dict(state["curriculum"])
     self.history.load_state_dict(state["history"])
+    if self.depth_camera is not None:
+      if "depth_camera" not in state:
+        raise ValueError("env state has no depth camera state but this env has obs.use_depth on")
+      load_depth_camera_state(self.depth_camera, state["depth_camera"])
     self._apply_model_params()
     self.world_wps = self.bank_waypoints[self.sim.world_terrain].clone()
     self._update_targets()

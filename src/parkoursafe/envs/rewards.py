@@ -202,6 +202,10 @@ class AvoidRewardConfig:
   fly_grace_s: float = bounded(0.5, 0.0, None)
   # legged_gym convention: per-step reward = r * dt, so the Eq. 12 terms integrate to their weight
   scale_by_dt: bool = True
+  # legged_gym's only_positive_rewards: clip the per-step total at 0. Off is Eq. 10 as written; on, an
+  # untrained policy can no longer escape the early negative regularisation by ending its episodes
+  # (the cost's c_termination only bites once lambda has grown).
+  only_positive_rewards: bool = False
 
 
 TASK_TERMS = ("pos_soft", "pos_tight", "heading", "stand", "agile", "stall")
@@ -226,3 +230,10 @@ def regularization_reward(terms, cfg: AvoidRewardConfig):
 def total_reward(terms, cfg: AvoidRewardConfig):
   """Eq. 10: r = r_task + r_regularization."""
   return task_reward(terms, cfg) + regularization_reward(terms, cfg)
+
+
+def step_reward(terms, cfg: AvoidRewardConfig, dt: float):
+  """The reward PPO sees per policy step: Eq. 10, times dt (`scale_by_dt`), clipped at 0 if
+  `only_positive_rewards`."""
+  r = total_reward(terms, cfg) * (dt if cfg.scale_by_dt else 1.0)
+  return r.clamp_min(0.0) if cfg.only_positive_rewards else r

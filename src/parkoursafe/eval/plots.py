@@ -1,4 +1,5 @@
-"""Dependency-free PNG plots: training curves read from TensorBoard event files.
+"""Dependency-free PNG plots: training curves read from TensorBoard event files, and bar charts
+with confidence-interval whiskers (the navigation evaluation).
 
 A tiny 3x5 bitmap font labels each panel with its tag and the y range, so the PNG can be read
 without the CSV that is written beside it.
@@ -18,7 +19,8 @@ _FONT = {  # 3x5 glyphs, rows top to bottom, 3 bits each
   "4": "101101111001001", "5": "111100111001111", "6": "111100111101111", "7": "111001010010010",
   "8": "111101111101111", "9": "111101111001111", "-": "000000111000000", ".": "000000000000010",
   "+": "000010111010000", " ": "000000000000000", "/": "001001010100100",
-  "_": "000000000000111", ":": "000010000010000",
+  "_": "000000000000111", ":": "000010000010000", "(": "010100100100010", ")": "010001001001010",
+  "%": "101001010100101", ",": "000000000010100", "=": "000111000111000",
   "a": "010101111101101", "b": "110101110101110", "c": "011100100100011", "d": "110101101101110", "e": "111100110100111",
   "f": "111100110100100", "g": "011100101101011", "h": "101101111101101", "i": "111010010010111", "j": "001001001101010",
   "k": "101101110101101", "l": "100100100100111", "m": "101111111101101", "n": "110101101101101", "o": "010101101101010",
@@ -91,4 +93,44 @@ def plot_curves(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Pa
     w.writerow(["tag", "iteration", "value"])
     for tag, (x, y) in curves.items():
       w.writerows((tag, int(a), float(b)) for a, b in zip(x, y))
+  return path
+
+
+def bar_chart_ci(panels: list[tuple[str, list[tuple[str, float, float, float]]]], path: str | Path,
+                 width: int = 720, label_chars: int = 34, row: int = 18) -> Path:
+  """Horizontal bars with 95 % CI whiskers, one panel per (title, [(label, mean, low, high)]).
+
+  Each panel has its own x axis from 0 to the largest upper bound (a rate panel whose title
+  ends in "(%)" goes to 100). A row whose mean is nan is labelled "n/a" and drawn empty."""
+  if not panels:
+    raise ValueError("no panels to plot")
+  heights = [28 + row * len(bars) + 8 for _, bars in panels]
+  img = np.full((sum(heights), width, 3), 255, dtype=np.uint8)
+  x0, x1 = 12 + 8 * label_chars, width - 60
+  top = 0
+  for (title, bars), h in zip(panels, heights):
+    _text(img, 4, top + 6, title, (0, 0, 0))
+    finite = [v for _, m, lo, hi in bars for v in (m, lo, hi) if np.isfinite(v)]
+    hi_axis = 100.0 if title.endswith("(%)") else (max(finite) * 1.1 if finite and max(finite) > 0 else 1.0)
+    img[top + 24:top + h - 6, x0] = 120
+    _text(img, x1 + 4, top + 6, f"{hi_axis:.3g}", (90, 90, 90))
+    for i, (label, m, lo, hi) in enumerate(bars):
+      y = top + 28 + i * row
+      _text(img, 4, y + 2, label[:label_chars], (0, 0, 0))
+      if not np.isfinite(m):
+        _text(img, x0 + 6, y + 2, "n/a", (150, 150, 150))
+        continue
+      px = lambda v: int(round(x0 + np.clip(v / hi_axis, 0.0, 1.0) * (x1 - x0)))  # noqa: E731
+      img[y + 2:y + row - 4, x0 + 1:px(m) + 1] = (70, 130, 200)
+      right = px(m)
+      if np.isfinite(lo) and np.isfinite(hi):
+        right = px(hi)
+        yc = y + (row - 2) // 2
+        _line(img, px(lo), yc, px(hi), yc, (0, 0, 0))
+        for v in (lo, hi):
+          _line(img, px(v), yc - 4, px(v), yc + 4, (0, 0, 0))
+      _text(img, min(right + 6, x1 + 4), y + 2, f"{m:.3g}", (60, 60, 60))
+    top += h
+  path = Path(path)
+  write_png(path, img)
   return path

@@ -1,0 +1,63 @@
+# Navigation evaluation (paper Sec. IV, Table I and II): `python scripts/evaluate.py`.
+# Unlisted keys keep their defaults (src/parkoursafe/eval/config.py). The env below is shared by
+# every suite (the suite supplies the terrains); nothing in it is random per episode, so every
+# method meets identical episodes (checked at start-up).
+device: auto
+seed: 0
+cpu_episodes: 16                  # per method and suite without a GPU (16 worlds x 1 episode)
+gpu_episodes: 1024                # ... with one
+max_num_envs: 1024
+max_steps_factor: 1.5
+suites: [configs/eval/suites/paper_tracks.yaml, configs/eval/suites/mixed.yaml]
+methods: [selector, parkour_only, avoid_only, oracle, reach_avoid]
+table2: true                      # every MLP/LSTM x n x input cell, on table2_suite
+table2_suite: paper_tracks
+goal_radius: 0.5                  # m; reaching it ends the episode as a success
+skip_passed_waypoints: true       # the teacher's next waypoint stays ahead after a detour
+checkpoints:
+  parkour: assets/policies/parkour_student/student.pt
+  avoid: assets/policies/avoid/policy.pt
+  depth2ray: assets/policies/depth2ray/depth2ray.pt
+  selector: assets/policies/selector/lstm_n50_depth_latent
+  selector_grid: "assets/policies/selector/{model}_n{n}_{input}"
+videos:
+  enabled: true
+  worlds: 4                       # first episode of worlds 0-3 recorded per method
+  methods: [selector, parkour_only, avoid_only]
+  frame_every: 5                  # 10 fps
+  width: 240
+  height: 160
+  renderer: auto                  # MuJoCo offscreen (EGL/OSMesa/GLFW), else a top-down raster
+env:
+  num_envs: 16                    # replaced: min(episodes, max_num_envs)
+  seed: 0
+  sim:
+    pd: {kp: 40.0, kd: 1.0, action_scale: 0.25}
+    reset: {base_height: 0.42}
+  task:
+    episode_length_s: 20.0
+    timer_randomization_s: 0.0
+    heading_target_range: 0.0
+    max_roll: 1.5
+    max_pitch: 1.5
+    min_base_height: 0.12
+    terminate_on_trunk_contact: false   # collisions are counted, not terminated (paper's success)
+    stall_terminate_s: 5.0              # "prolonged stall": < stall_speed for this long, away from the goal
+    stall_speed: 0.1
+  parkour:
+    speed_range: [1.0, 1.0]       # one commanded speed for every episode
+    speed_resample_s: 0.0
+    success_bootstraps: true
+  curriculum: {enabled: false}
+  domain_rand:                    # nominal robot: no randomisation, no pushes
+    added_mass: [0.0, 0.0]
+    com_offset: [0.0, 0.0]
+    friction: [1.0, 1.0]
+    kp_factor: [1.0, 1.0]
+    kd_factor: [1.0, 1.0]
+    push_interval_s: 0.0
+  depth:
+    pitch_offset_deg: [0.0, 0.0]
+    noise_std: 0.0
+    dropout_prob: 0.0
+  rays: {num_rays: 11, fov_deg: 90.0, min_range: 0.1, max_range: 6.0}

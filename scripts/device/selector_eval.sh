@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# One device call: ship the trained runs into assets/policies, collect the selector dataset with the
+# student, train the Table II grid, then the full evaluation (Table I + II) into $OUT/results.
+# usage: bash scripts/device/selector_eval.sh SELECTOR_MIN AVOID_RUN
+set -u
+source scripts/device/env.sh
+cmin=$1; avoid=$RUNS/avoid/$2
+mkdir -p assets/policies/parkour_student assets/policies/avoid assets/policies/depth2ray assets/policies/selector
+python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
+  "$(ls -1v "$RUNS"/parkour_student/student_v1/model_*.pt | tail -1)" assets/policies/parkour_student/student.pt
+cp "$avoid/exported/policy.pt" assets/policies/avoid/policy.pt
+cp "$RUNS/depth2ray/d2r_v1/depth2ray.pt" assets/policies/depth2ray/depth2ray.pt
+python scripts/train_selector.py --collect --grid --parkour-policy "$RUNS/parkour_student/student_v1" \
+  --depth2ray "$RUNS/depth2ray/d2r_v1/depth2ray.pt" --device "${DEVICE:-cuda}" --max-minutes "$cmin" ${SEL_EXTRA:-} \
+  --run-root "$RUNS/selector" --name grid_v1 > "$OUT/selector.log" 2>&1
+echo "selector rc=$?"; grep -v "^Module" "$OUT/selector.log" | tail -30
+for c in "$RUNS"/selector/grid_v1/cells/*/; do n=$(basename "$c"); mkdir -p "assets/policies/selector/$n"; cp "$c/predictor.pt" "assets/policies/selector/$n/" 2>/dev/null; done
+MUJOCO_GL=egl python scripts/evaluate.py --device "${DEVICE:-cuda}" ${EVAL_EXTRA:-} --out "$RUNS/results" > "$OUT/evaluate.log" 2>&1
+echo "evaluate rc=$?"; grep -v "^Module" "$OUT/evaluate.log" | tail -40
+tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/avoid assets/policies/depth2ray assets/policies/selector \
+  -C "$RUNS" --exclude=dataset --exclude="*.npz" --exclude="shard*" selector results
+ls -la "$OUT"

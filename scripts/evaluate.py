@@ -1,0 +1,113 @@
+#!/usr/bin/env python
+"""Table I and Table II of the paper from one command: every navigation method on the same tracks.
+
+  python scripts/evaluate.py                      # shipped checkpoints (assets/policies/), CPU: a few
+                                                  # episodes per method; on a GPU >= 1000 per method
+  python scripts/evaluate.py --suite mixed --methods parkour_only,avoid_only --episodes 64 --out /tmp/ev
+
+Writes to --out (default results/): table1.md, table2.md, episodes.csv, evaluation.json,
+success_time.png and videos/*.png (animated PNG). A method whose checkpoint or component is
+missing is reported as "not available: <why>" and costs no time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))  # run from a checkout without installing, too
+
+from parkoursafe.eval.config import EvalConfig, all_grid_cells, load_eval_config, load_suite, resolve  # noqa: E402
+
+METHOD_SETS = {"table1": ("selector", "parkour_only", "avoid_only"), "baselines": ("oracle", "reach_avoid")}
+
+
+def parse_args(argv=None):
+  ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+  ap.add_argument("--config", default="configs/eval/default.yaml", help="evaluation config (YAML)")
+  ap.add_argument("--suite", default=None,
+                  help="comma-separated suite names (configs/eval/suites/<name>.yaml) or paths")
+  ap.add_argument("--methods", default=None,
+                  help="comma-separated: parkour_only, avoid_only, selector, oracle, reach_avoid, selector/<cell>, "
+                       "or the sets table1, baselines, table2 (default: the config's methods, plus the grid if table2)")
+  ap.add_argument("--episodes", type=int, default=None, help="episodes per method and suite (default: by device)")
+  ap.add_argument("--device", default=None, help="cpu | cuda | cuda:N | auto (default: the config's)")
+  ap.add_argument("--out", default="results", help="output folder")
+  ap.add_argument("--no-videos", action="store_true", help="skip the rollout videos")
+  return ap.parse_args(argv)
+
+
+def resolve_device(device: str) -> str:
+  if device != "auto":
+    return "cuda:0" if device == "cuda" else device
+  import warp as wp
+
+  return "cuda:0" if wp.get_cuda_device_count() > 0 else "cpu"
+
+
+def suite_paths(arg: str | None, cfg: EvalConfig) -> list[Path]:
+  if arg is None:
+    return [resolve(p) for p in cfg.suites]
+  out = []
+  for item in arg.split(","):
+    p = Path(item)
+    out.append(resolve(p) if p.suffix in (".yaml", ".yml") else ROOT / "configs" / "eval" / "suites" / f"{item}.yaml")
+  return out
+
+
+def method_list(arg: str | None, cfg: EvalConfig) -> tuple[list[str], list[str]]:
+  """(methods for every suite, Table II cells for the table2 suite)."""
+  if arg is None:
+    return list(cfg.methods), (all_grid_cells() if cfg.table2 else [])
+  methods, cells = [], []
+  for item in arg.split(","):
+    if item == "table2":
+      cells += all_grid_cells()
+    elif item in METHOD_SETS:
+      methods += METHOD_SETS[item]
+    elif item.startswith("selector/"):
+      cells.append(item)
+    else:
+      methods.append(item)
+  return list(dict.fromkeys(methods)), list(dict.fromkeys(cells))
+
+
+def main(argv=None) -> dict:
+  args = parse_args(argv)
+  cfg = load_eval_config(args.config)
+  if args.no_videos:
+    import dataclasses
+
+    cfg = dataclasses.replace(cfg, videos=dataclasses.replace(cfg.videos, enabled=False))
+  device = resolve_device(args.device or cfg.device)
+  episodes = args.episodes or (cfg.cpu_episodes if device == "cpu" else cfg.gpu_episodes)
+  methods, cells = method_list(args.methods, cfg)
+  suites = [load_suite(p) for p in suite_paths(args.suite, cfg)]
+
+  from parkoursafe.eval.navigation import evaluate_suite
+  from parkoursafe.eval.report import write_outputs
+
+  t0 = time.perf_counter()
+  print(f"evaluating {len(methods)} method(s) (+{len(cells)} Table II cells on {cfg.table2_suite}) on "
+        f"{[s.name for s in suites]}, {episodes} episodes each, device {device}", flush=True)
+  results = []
+  for suite in suites:
+    names = methods + (cells if suite.name == cfg.table2_suite else [])
+    results.append(evaluate_suite(cfg, suite, names, episodes, device))
+  paths = write_outputs(cfg, results, methods + cells, device, episodes, args.out)
+  for r in results:
+    grouped: dict[str, list[str]] = {}
+    for name, why in r.unavailable.items():
+      cell = name.split("/", 1)[1] if name.startswith("selector/") else None
+      grouped.setdefault(why.replace(cell, "<cell>") if cell else why, []).append(name)
+    for why, names in grouped.items():
+      print(f"NOT AVAILABLE [{r.suite.name}] {', '.join(names)}: {why}")
+  print(f"done in {time.perf_counter() - t0:.0f} s; wrote " + ", ".join(str(p) for p in paths.values()), flush=True)
+  return {"paths": paths, "results": results, "device": device, "episodes": episodes}
+
+
+if __name__ == "__main__":
+  main()

@@ -1,0 +1,121 @@
+"""Policy selector (paper Sec. III-C, Table II): collect the rollout dataset and train the reward predictors.
+
+  python scripts/train_selector.py --config configs/train_selector.yaml --collect [--dataset DIR] \\
+      [--cell model=lstm,n=50,input=depth_latent | --grid] [--device cuda] [--max-minutes M] [--resume RUN]
+
+--collect rolls the parkour policy out first and writes the dataset (to --dataset, else the config's
+``dataset``, else RUN/dataset); without it the dataset must exist. Then one cell (``--cell``, default the
+config's ``cell``) or the whole grid (``--grid``: models x histories x inputs of the config) is trained.
+Each cell writes RUN/cells/<name>/ (checkpoint.pt, predictor.pt with theta, result.json); the run writes
+results.json / results.md (validation MSE and theta per cell), TensorBoard logs and run.json. --resume RUN
+continues unfinished cells from their checkpoints; --max-minutes stops cleanly (finished cells are kept).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from parkoursafe.config import load  # noqa: E402
+from parkoursafe.selector.collector import collect_to_folder, load_dataset  # noqa: E402
+from parkoursafe.selector.config import TrainSelectorConfig, grid_cells, parse_cell  # noqa: E402
+from parkoursafe.selector.train import train_cell, write_results  # noqa: E402
+from parkoursafe.train_common import run_folder, snapshot_config  # noqa: E402
+
+
+def parse_args(argv=None):
+  ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+  ap.add_argument("--config", default=str(ROOT / "configs" / "train_selector.yaml"))
+  ap.add_argument("--dataset", default=None, help="dataset folder (read, or written with --collect)")
+  ap.add_argument("--collect", action="store_true", help="collect the dataset first")
+  ap.add_argument("--device", default="auto", help="cpu | cuda | cuda:N | auto")
+  ap.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget of the whole run")
+  ap.add_argument("--resume", default=None, help="run folder to continue")
+  ap.add_argument("--run-root", default=str(ROOT / "runs" / "selector"))
+  ap.add_argument("--name", default=None, help="run folder name (default: a timestamp)")
+  ap.add_argument("--num-envs", type=int, default=None, help="override collect.env.num_envs")
+  ap.add_argument("--steps", type=int, default=None, help="override collect.steps (policy steps per world)")
+  ap.add_argument("--parkour-policy", default=None, help="override collect.parkour_policy")
+  ap.add_argument("--depth2ray", default=None, help="override collect.depth2ray")
+  group = ap.add_mutually_exclusive_group()
+  group.add_argument("--cell", default=None, help="model=<mlp|lstm>,n=<int>,input=<depth_latent|ray|depth_image>")
+  group.add_argument("--grid", action="store_true", help="train every cell of the config's grid (Table II)")
+  return ap.parse_args(argv)
+
+
+def apply_overrides(cfg: TrainSelectorConfig, args) -> TrainSelectorConfig:
+  c = cfg.collect
+  if args.num_envs is not None:
+    c = dataclasses.replace(c, env=dataclasses.replace(c.env, num_envs=args.num_envs))
+  for key, value in (("steps", args.steps), ("parkour_policy", args.parkour_policy), ("depth2ray", args.depth2ray)):
+    if value is not None:
+      c = dataclasses.replace(c, **{key: value})
+  return dataclasses.replace(cfg, collect=c)
+
+
+def torch_device(device: str) -> str:
+  import torch
+
+  if device == "auto":
+    return "cuda" if torch.cuda.is_available() else "cpu"
+  return device
+
+
+def all_results(run_dir: Path) -> list[dict]:
+  """Every cell's result.json in the run folder (cells trained by earlier, resumed invocations included)."""
+  return [json.loads(p.read_text()) for p in sorted((run_dir / "cells").glob("*/result.json"))]
+
+
+def main(argv=None) -> dict:
+  args = parse_args(argv)
+  cfg = apply_overrides(load(TrainSelectorConfig, args.config), args)
+  run_dir = run_folder(args)
+  run_dir.mkdir(parents=True, exist_ok=True)
+  snapshot_config(run_dir, args.config, cfg)
+  t0 = time.monotonic()
+  deadline = t0 + 60 * args.max_minutes if args.max_minutes else None
+  record_path = run_dir / "run.json"
+  record = json.loads(record_path.read_text()) if record_path.is_file() else {}
+  dataset = Path(args.dataset or record.get("dataset") or cfg.dataset or run_dir / "dataset")
+  if args.collect and not (args.resume and (dataset / "metadata.json").is_file()):
+    meta = collect_to_folder(cfg.collect, dataset, device=args.device, seed=cfg.seed)
+    print(f"dataset: {meta['counts']} -> {dataset}", flush=True)
+  data = load_dataset(dataset)
+  # explicit --cell / --grid win; a bare --resume continues what the run was started with
+  use_grid = args.grid or (args.cell is None and bool(record.get("grid")))
+  cell_text = args.cell or (None if args.grid else record.get("cell")) or cfg.cell
+  cells = grid_cells(cfg.grid) if use_grid else [parse_cell(cell_text)]
+  record.update(dataset=str(dataset), grid=use_grid, cell=None if use_grid else cell_text,
+                cells=[c.name for c in cells])
+  record_path.write_text(json.dumps(record, indent=2))
+
+  from torch.utils.tensorboard import SummaryWriter
+
+  device = torch_device(args.device)
+  writer = SummaryWriter(str(run_dir / "tensorboard"))
+  meta = {"path": str(dataset), "episodes": data.meta["counts"]["episodes"],
+          "val_episodes": data.meta["counts"]["val_episodes"], "horizon": cfg.samples.horizon,
+          "policies": data.meta.get("policies")}
+  results = []
+  try:
+    for i, cell in enumerate(cells):
+      print(f"cell {i + 1}/{len(cells)}: {cell.name}", flush=True)
+      results.append(train_cell(cell, data, cfg, run_dir / "cells" / cell.name, device=device, deadline=deadline,
+                                writer=writer, log=lambda s: print(s, flush=True)))
+      write_results(all_results(run_dir), run_dir, meta)  # the table covers every cell of the run folder
+  finally:
+    writer.close()
+  done = sum(r["status"] == "done" for r in results)
+  print(f"{done}/{len(cells)} cells done in {time.monotonic() - t0:.0f} s; table: {run_dir / 'results.md'}", flush=True)
+  return {"run_dir": str(run_dir), "dataset": str(dataset), "results": results}
+
+
+if __name__ == "__main__":
+  main()

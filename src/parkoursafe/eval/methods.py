@@ -1,0 +1,178 @@
+"""Navigation methods the evaluation compares (Table I and II), behind one protocol.
+
+A method acts on the observation TensorDict of the evaluation env (a ParkourEnv with the depth
+camera and the ray fan on) and says per world which policy acted (`active`: 0 = parkour,
+1 = avoid). ParkourOnly and AvoidOnly live here; the selector, the oracle and the reach-avoid
+switch come from `parkoursafe.selector.runtime`. `build_method` turns a method name and the
+checkpoint paths into a method, or raises `MethodUnavailable` with the reason (a missing
+checkpoint, a module not written yet), which the evaluation prints as "not available: <why>".
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Protocol
+
+import torch
+from tensordict import TensorDict
+
+from parkoursafe.eval.config import CheckpointsConfig, resolve
+
+PARKOUR, AVOID = 0, 1
+
+
+class MethodUnavailable(RuntimeError):
+  """The method cannot run here (missing checkpoint or component); the message says why."""
+
+
+class NavigationMethod(Protocol):
+  name: str
+  active: torch.Tensor  # (N,) long: 0 parkour, 1 avoid (after the last act)
+
+  def reset(self, mask: torch.Tensor) -> None: ...
+
+  def act(self, obs: TensorDict) -> torch.Tensor: ...
+
+
+def file_sha256(path: str | Path) -> str:
+  h = hashlib.sha256()
+  with open(path, "rb") as f:
+    for chunk in iter(lambda: f.read(1 << 20), b""):
+      h.update(chunk)
+  return h.hexdigest()
+
+
+def checkpoint_file(path: str, what: str, hint: str) -> Path:
+  """The resolved checkpoint path, or MethodUnavailable naming what is missing and how to make it."""
+  p = resolve(path)
+  if not p.exists():
+    raise MethodUnavailable(f"no {what} checkpoint at {path} ({hint})")
+  return p
+
+
+class _SinglePolicy:
+  """One policy for every world, every step."""
+
+  def __init__(self, name: str, policy, num_envs: int, device, which: int):
+    self.name, self.policy = name, policy
+    self.active = torch.full((num_envs,), which, dtype=torch.long, device=device)
+
+  def reset(self, mask: torch.Tensor) -> None:
+    self.policy.reset(mask)
+
+  def act(self, obs: TensorDict) -> torch.Tensor:
+    return self.policy.act(obs)
+
+
+class ParkourOnly(_SinglePolicy):
+  def __init__(self, policy, num_envs: int, device, name: str = "parkour_only"):
+    super().__init__(name, policy, num_envs, device, PARKOUR)
+
+
+class AvoidOnly(_SinglePolicy):
+  def __init__(self, policy, num_envs: int, device, name: str = "avoid_only"):
+    super().__init__(name, policy, num_envs, device, AVOID)
+
+
+# ------------------------------------------------------------------------------------------ policies
+def load_parkour_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
+  """The parkour policy runtime (rl/student.py ParkourPolicy: a student checkpoint or run folder, or a
+  teacher export as its fallback) and its checkpoint record."""
+  path = checkpoint_file(ckpts.parkour, "parkour policy",
+                         "train one: scripts/train_parkour.py --phase teacher, then --phase student")
+  from parkoursafe.rl.student import ParkourPolicy
+
+  policy = ParkourPolicy.load(path, device=env.device)
+  kind = "student" if policy.is_student else "teacher export (fallback: no depth latent)"
+  return policy, {"path": str(ckpts.parkour), "kind": kind, **_file_record(path)}
+
+
+def load_avoid_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
+  """The avoid policy runtime (rl/policies.py AvoidPolicy on obs["avoid"]) and its checkpoint record."""
+  path = checkpoint_file(ckpts.avoid, "avoid policy", "train one: scripts/train_avoid.py")
+  from parkoursafe.rl.policies import AvoidPolicy
+
+  policy = AvoidPolicy(path, device=env.device)
+  return policy, {"path": str(ckpts.avoid), "sha256": policy.sha256}
+
+
+def load_depth2ray_model(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
+  path = checkpoint_file(ckpts.depth2ray, "Depth2Ray", "train one: scripts/train_parkour.py --phase depth2ray")
+  from parkoursafe.rl.depth2ray import load_depth2ray
+
+  model = load_depth2ray(path).to(env.device).eval()
+  return model, {"path": str(ckpts.depth2ray), **_file_record(path)}
+
+
+def _file_record(path: Path) -> dict:
+  """sha256 of a checkpoint file (a run folder: of each of its .pt files)."""
+  if path.is_file():
+    return {"sha256": file_sha256(path)}
+  return {"sha256": {str(f.relative_to(path)): file_sha256(f) for f in sorted(path.rglob("*.pt"))}}
+
+
+class PolicyCache:
+  """Loads each policy once per env (several methods share the parkour and avoid policies) and
+  remembers the reason when one cannot be loaded."""
+
+  def __init__(self, ckpts: CheckpointsConfig, env):
+    self.ckpts, self.env = ckpts, env
+    self._loaded: dict[str, tuple[object, dict] | MethodUnavailable] = {}
+    self.records: dict[str, dict] = {}
+
+  def get(self, which: str):
+    if which not in self._loaded:
+      loader = {"parkour": load_parkour_policy, "avoid": load_avoid_policy, "depth2ray": load_depth2ray_model}[which]
+      try:
+        self._loaded[which] = loader(self.ckpts, self.env)
+        self.records[which] = self._loaded[which][1]
+      except MethodUnavailable as e:
+        self._loaded[which] = e
+    got = self._loaded[which]
+    if isinstance(got, MethodUnavailable):
+      raise MethodUnavailable(str(got))
+    return got[0]
+
+
+# ------------------------------------------------------------------------------------------ methods
+def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env) -> NavigationMethod:
+  """A method by name: parkour_only, avoid_only, selector (Table I "ours"), oracle, reach_avoid,
+  or a Table II cell ``selector/<model>_n<n>_<input>``. Raises MethodUnavailable."""
+  n, dev = env.num_envs, env.device
+  if name == "parkour_only":
+    return ParkourOnly(policies.get("parkour"), n, dev)
+  if name == "avoid_only":
+    return AvoidOnly(policies.get("avoid"), n, dev)
+  if name not in ("selector", "oracle", "reach_avoid") and not name.startswith("selector/"):
+    raise ValueError(f"unknown method {name!r}: use parkour_only, avoid_only, selector, oracle, reach_avoid "
+                     f"or selector/<model>_n<n>_<input>")
+  parkour, avoid = policies.get("parkour"), policies.get("avoid")
+  from parkoursafe.selector import runtime
+  from parkoursafe.selector.features import FeatureExtractor, RefreshClock
+
+  if name == "oracle":
+    return runtime.OracleSelector(env, parkour, avoid, name=name)
+  if name == "reach_avoid":
+    return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, FeatureExtractor("ray"), name=name)
+  path = checkpoint_file(selector_checkpoint(name, ckpts), "selector predictor",
+                         "train it: scripts/train_selector.py (one cell, or --grid for Table II)")
+  from parkoursafe.selector.train import load_predictor
+
+  predictor, theta, record = load_predictor(path / "predictor.pt" if path.is_dir() else path, device=env.device)
+  kind = record["input"]
+  if kind == "depth_latent" and not getattr(parkour, "is_student", False):
+    raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
+  depth2ray = policies.get("depth2ray") if kind == "depth_image" else None
+  features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray)
+  policies.records[name] = {"path": str(path), **_file_record(path), "theta": theta}
+  return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name)
+
+
+def selector_checkpoint(name: str, ckpts: CheckpointsConfig) -> str:
+  """The checkpoint of "selector" or of a grid cell "selector/<model>_n<n>_<input>" (a cell folder
+  with predictor.pt, as scripts/train_selector.py writes them, or the file itself)."""
+  if name == "selector":
+    return ckpts.selector
+  model, n, inputs = name.split("/", 1)[1].split("_", 2)
+  return ckpts.selector_grid.format(model=model, n=int(n[1:]), input=inputs)

@@ -1,0 +1,265 @@
+"""Outputs of the navigation evaluation: Table I and Table II as Markdown (the paper's numbers
+beside ours), the per-episode CSV, the JSON record (config, seeds, episodes, checkpoint hashes,
+device and card), a bar chart with 95 % CI whiskers (PNG) and rollout videos (APNG).
+
+A method that could not run is listed as "not available: <why>"; no number is ever filled in.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import json
+import math
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from parkoursafe.config import to_dict
+from parkoursafe.eval.config import GRID_HISTORIES, GRID_INPUTS, GRID_MODELS, EvalConfig, grid_cell_name
+from parkoursafe.eval.episodes import summarize
+from parkoursafe.eval.navigation import SuiteResult, obstacle_heights
+
+# Paper Table I (success rate, average completion time in the paper's unit "s") and Table II
+# ((model, history) -> input -> (success %, time)).
+PAPER_TABLE1 = {"selector": (0.92, 93.2), "parkour_only": (0.78, 87.8), "avoid_only": (0.91, 105.6)}
+PAPER_TABLE2 = {
+  ("mlp", 50): {"depth_latent": (90, 92.4), "ray": (85, 96.3), "depth_image": (80, 98.1)},
+  ("mlp", 20): {"depth_latent": (60, 95.6), "ray": (65, 97.4), "depth_image": (60, 99.2)},
+  ("mlp", 10): {"depth_latent": (80, 85.7), "ray": (75, 89.0), "depth_image": (70, 91.5)},
+  ("lstm", 50): {"depth_latent": (95, 80.5), "ray": (90, 85.0), "depth_image": (85, 87.6)},
+  ("lstm", 20): {"depth_latent": (75, 78.4), "ray": (80, 79.5), "depth_image": (75, 81.3)},
+  ("lstm", 10): {"depth_latent": (80, 83.5), "ray": (80, 86.7), "depth_image": (75, 89.2)},
+}
+METHOD_LABELS = {"selector": "Ours (selector)", "parkour_only": "Parkour Policy Only",
+                 "avoid_only": "Avoid Policy Only",
+                 "oracle": "Oracle selector (knows feasibility)", "reach_avoid": "Reach-avoid value switch"}
+INPUT_LABELS = {"depth_latent": "Depth Latent", "ray": "2D Ray", "depth_image": "Depth Image"}
+PAPER_NOTE = ("The paper's times are in its own unit over tracks whose length it does not state (Isaac Gym); "
+              "ours are seconds of simulated time to reach the goal 8 m ahead, so compare the ordering, "
+              "not the values.")
+
+
+def _nan_to_none(x):
+  if isinstance(x, float) and not math.isfinite(x):
+    return None
+  if isinstance(x, dict):
+    return {str(k): _nan_to_none(v) for k, v in x.items()}
+  if isinstance(x, (list, tuple)):
+    return [_nan_to_none(v) for v in x]
+  if isinstance(x, np.generic):
+    return _nan_to_none(x.item())
+  return x
+
+
+def pct(ci) -> str:
+  m, lo, hi = ci
+  return "—" if m != m else f"{100 * m:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+
+def num(ci, digits: int = 3) -> str:
+  m, lo, hi = ci
+  return "—" if m != m else f"{m:.{digits}g} [{lo:.{digits}g}, {hi:.{digits}g}]"
+
+
+def summaries(result: SuiteResult) -> dict[str, dict]:
+  return {name: summarize(ep) for name, ep in result.episodes.items()}
+
+
+def by_level(result: SuiteResult, name: str) -> dict:
+  """Success per bank level (the mixed suite's obstacle heights), with the heights it covers."""
+  ep = result.episodes[name]
+  heights = obstacle_heights(result.bank)[ep["terrain"]]
+  out = {}
+  for level in np.unique(ep["level"]):
+    sel = ep["level"] == level
+    sub = {k: v[sel] for k, v in ep.items()}
+    s = summarize(sub)
+    out[int(level)] = {"episodes": s["episodes"],
+                       "obstacle_height_m": [float(heights[sel].min()), float(heights[sel].max())],
+                       "success_rate": s["success_rate"], "completion_time_s": s["completion_time_s"],
+                       "avoid_share": s["avoid_share"]}
+  return out
+
+
+# ------------------------------------------------------------------------------------------ Markdown
+def table1_markdown(results: list[SuiteResult], methods: list[str]) -> str:
+  lines = ["# Table I: navigation methods", "",
+           "Success = goal reached (base within the goal radius) with no fall and no prolonged stall before the "
+           "time limit; completion time over successful episodes. 95 % CIs: Wilson for rates, bootstrap for means.",
+           PAPER_NOTE, ""]
+  head = ("| Method | Success rate | Avg. completion time (s) | Collision rate | Episode cost (Eq. 16) | "
+          "Time in parkour | Switches / episode | Episodes | Paper success | Paper time |")
+  for r in results:
+    s = summaries(r)
+    lines += [f"## Suite `{r.suite.name}`", "", r.suite.description or "", "",
+              f"{r.num_envs} worlds x {r.quota} episode(s) each per method, schedule seed {r.suite.seed}.", "",
+              head, "|" + " --- |" * 10]
+    for name in methods:
+      paper = PAPER_TABLE1.get(name)
+      ps, pt = (f"{100 * paper[0]:.0f} %", f"{paper[1]:.1f}") if paper else ("—", "—")
+      label = METHOD_LABELS.get(name, name)
+      if name in s:
+        m = s[name]
+        lines.append(f"| {label} | {pct(m['success_rate'])} | {num(m['completion_time_s'])} | "
+                     f"{pct(m['collision_rate'])} | "
+                     f"{num(m['episode_cost'])} | {pct(m['parkour_share'])} | {num(m['switches'])} | {m['episodes']} | "
+                     f"{ps} | {pt} |")
+      else:
+        why = r.unavailable.get(name, "not run")
+        lines.append(f"| {label} | not available: {why} | — | — | — | — | — | 0 | {ps} | {pt} |")
+    lines.append("")
+  return "\n".join(lines) + "\n"
+
+
+def table2_markdown(result: SuiteResult | None, suite_name: str) -> str:
+  lines = ["# Table II: selector grid (model x history n x input)", "",
+           "Each cell: ours (success rate [95 % CI], mean completion time (s) [95 % CI], switches per episode) "
+           "and the paper's (success %, time). " + PAPER_NOTE, ""]
+  if result is None:
+    return "\n".join(lines + [f"Suite `{suite_name}` was not evaluated, so no cell was run.", ""]) + "\n"
+  s = summaries(result)
+  lines += [f"Suite `{result.suite.name}`: {result.num_envs} worlds x {result.quota} episode(s) per cell.", "",
+            "| Model | History | " + " | ".join(INPUT_LABELS[i] for i in GRID_INPUTS) + " |", "|" + " --- |" * 5]
+  reasons: dict[str, list[str]] = {}
+  for model in GRID_MODELS:
+    for n in GRID_HISTORIES:
+      cells = []
+      for inp in GRID_INPUTS:
+        name = grid_cell_name(model, n, inp)
+        ps, pt = PAPER_TABLE2[(model, n)][inp]
+        paper = f"paper {ps} %, {pt}"
+        if name in s:
+          m = s[name]
+          cells.append(f"{pct(m['success_rate'])}, {num(m['completion_time_s'])} s, {num(m['switches'])} sw. ({paper})")
+        else:
+          why = result.unavailable.get(name, "not run").replace(name.split("/", 1)[1], "<cell>")
+          reasons.setdefault(why, []).append(name.split("/", 1)[1])
+          cells.append(f"not available ({paper})")
+      lines.append(f"| {model.upper()} | {n} | " + " | ".join(cells) + " |")
+  if reasons:
+    lines += ["", "Not available (<cell> = model_n<history>_input):", ""]
+    lines += [f"- {', '.join(names)}: {why}" for why, names in reasons.items()]
+  return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------------------------------ CSV and JSON
+CSV_COLUMNS = ("suite", "method", "episode", "world", "slot", "terrain", "level", "obstacle_height_m", "outcome",
+               "success", "completion_time_s", "episode_time_s", "collided", "cost", "parkour_share", "avoid_share", "switches",
+               "policy_steps", "progress_m")
+
+
+def write_episodes_csv(results: list[SuiteResult], path: Path) -> Path:
+  with open(path, "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(CSV_COLUMNS)
+    for r in results:
+      heights = obstacle_heights(r.bank)
+      for name, ep in r.episodes.items():
+        for i in range(len(ep["success"])):
+          ok = bool(ep["success"][i])
+          t = float(ep["episode_time"][i])
+          w.writerow([r.suite.name, name, int(ep["episode"][i]), int(ep["world"][i]), int(ep["slot"][i]),
+                      int(ep["terrain"][i]), int(ep["level"][i]), f"{heights[ep['terrain'][i]]:.4f}", ep["outcome"][i],
+                      int(ok), f"{t:.3f}" if ok else "", f"{t:.3f}", int(bool(ep["collided"][i])),
+                      f"{ep['cost'][i]:.1f}",
+                      f"{ep['parkour_share'][i]:.4f}", f"{ep['avoid_share'][i]:.4f}", int(ep["switches"][i]),
+                      int(ep["policy_steps"][i]), f"{ep['progress'][i]:.3f}"])
+  return path
+
+
+def device_record(device: str) -> dict:
+  import torch
+  import warp as wp
+
+  rec = {"device": device, "python": platform.python_version(), "torch": torch.__version__, "warp": wp.__version__,
+         "platform": platform.platform(), "card": None}
+  try:
+    import mujoco_warp
+
+    rec["mujoco_warp"] = getattr(mujoco_warp, "__version__", "unknown")
+  except ImportError:
+    pass
+  if device.startswith("cuda") and torch.cuda.is_available():
+    rec["card"] = torch.cuda.get_device_name(torch.device(device))
+  return rec
+
+
+def json_record(cfg: EvalConfig, results: list[SuiteResult], methods: list[str], device: str, episodes: int,
+                videos: list[dict], renderer: str | None) -> dict:
+  suites = {}
+  for r in results:
+    s = summaries(r)
+    suites[r.suite.name] = {
+      "seed": r.suite.seed, "num_envs": r.num_envs, "episodes_per_world": r.quota, "terrain": to_dict(r.suite.terrain),
+      "methods": {name: {"summary": s[name], "by_level": by_level(r, name), "seconds": r.seconds[name]} for name in s},
+      "not_available": r.unavailable, "checkpoints": r.checkpoints}
+  return _nan_to_none({
+    "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    "command": sys.argv, "episodes_requested": episodes, "methods": methods, "config": to_dict(cfg),
+    "device": device_record(device), "suites": suites, "videos": videos, "video_renderer": renderer,
+    "paper": {"table1": PAPER_TABLE1, "table2": {f"{m}_n{n}": v for (m, n), v in PAPER_TABLE2.items()}}})
+
+
+def bar_chart(results: list[SuiteResult], methods: list[str], path: Path) -> Path:
+  from parkoursafe.eval.plots import bar_chart_ci
+
+  nan = (float("nan"),) * 3
+  panels = []
+  for r in results:
+    s = summaries(r)
+    rate = [(name, *(100 * v for v in s[name]["success_rate"])) if name in s else (name, *nan) for name in methods]
+    time_ = [(name, *s[name]["completion_time_s"]) if name in s else (name, *nan) for name in methods]
+    panels += [(f"{r.suite.name}: success rate (%)", rate), (f"{r.suite.name}: completion time (s)", time_)]
+  return bar_chart_ci(panels, path)
+
+
+def write_videos(cfg: EvalConfig, results: list[SuiteResult], out_dir: Path,
+                 log=print) -> tuple[list[dict], str | None]:
+  """Per suite and recorded method: the recorded episode most in parkour and the one most in avoid
+  (a detour), successful ones first; single-policy methods get one video."""
+  from parkoursafe.eval.video import render_episode, write_apng
+
+  v = cfg.videos
+  written, renderer = [], None
+  for r in results:
+    for name, trajs in r.trajectories.items():
+      ep = r.episodes[name]
+      first = {int(w): i for i, w in enumerate(ep["world"]) if ep["slot"][i] == 0}
+      picks = {}
+      for label, col in (("parkour", 0), ("detour", 1)):
+        cands = [t for t in trajs if t["world"] in first and (t["active"] == col).mean() > 0.5]
+        if cands:
+          key = lambda t: (bool(ep["success"][first[t["world"]]]), (t["active"] == col).mean())  # noqa: E731
+          picks[label] = max(cands, key=key)
+      for label, t in picks.items():
+        i = first[t["world"]]
+        frames, how = render_episode(cfg.env.sim, r.bank, int(ep["terrain"][i]), t, v.width, v.height, v.renderer)
+        renderer = renderer or how
+        fps = 1.0 / (cfg.env.sim.physics.dt * cfg.env.sim.physics.decimation * v.frame_every)
+        path = write_apng(out_dir / "videos" / f"{r.suite.name}_{name.replace('/', '_')}_{label}.png", frames, fps)
+        written.append({"path": str(path.relative_to(out_dir)), "suite": r.suite.name, "method": name, "kind": label,
+                        "episode": int(ep["episode"][i]), "outcome": str(ep["outcome"][i]), "frames": len(frames),
+                        "fps": fps, "renderer": how})
+        log(f"video {path} ({label}, {ep['outcome'][i]}, {len(frames)} frames, {how})")
+  return written, renderer
+
+
+def write_outputs(cfg: EvalConfig, results: list[SuiteResult], methods: list[str], device: str, episodes: int,
+                  out_dir: str | Path, log=print) -> dict[str, Path]:
+  out = Path(out_dir)
+  out.mkdir(parents=True, exist_ok=True)
+  table1_methods = [m for m in methods if not m.startswith("selector/")]
+  t2 = next((r for r in results if r.suite.name == cfg.table2_suite), None)
+  paths = {"table1": out / "table1.md", "table2": out / "table2.md", "csv": out / "episodes.csv",
+           "json": out / "evaluation.json", "plot": out / "success_time.png"}
+  paths["table1"].write_text(table1_markdown(results, table1_methods))
+  paths["table2"].write_text(table2_markdown(t2, cfg.table2_suite))
+  write_episodes_csv(results, paths["csv"])
+  bar_chart(results, table1_methods, paths["plot"])
+  videos, renderer = write_videos(cfg, results, out, log) if cfg.videos.enabled else ([], None)
+  rec = json_record(cfg, results, methods, device, episodes, videos, renderer)
+  paths["json"].write_text(json.dumps(rec, indent=1))
+  return paths

@@ -1,0 +1,247 @@
+"""DAgger distillation of the parkour teacher into the depth student (Extreme Parkour's phase 2).
+
+The student drives the env (its actions are stepped, DAgger with beta = 0, as Extreme Parkour);
+at every step the frozen teacher labels the action from the privileged observations (ROA actor,
+history latent by default) and the env's waypoint yaw errors (proprio slots delta_yaw,
+delta_next_yaw) label the student's own yaw. Loss = MSE(actions) + yaw_weight * MSE(yaw),
+averaged over a chunk of ``gradient_length`` steps and back-propagated through the GRU over
+that chunk (truncated BPTT; the state is detached between chunks and zeroed for done worlds).
+
+The depth encoder is a function of the frame, so it runs every step; only at steps whose frame is
+new (``env.depth_refreshed``) does it keep its graph, which bounds the autograd memory to the
+refreshes (10 Hz) while the forward values are exactly those of the runtime
+(:class:`~parkoursafe.rl.student.ParkourPolicy`).
+
+:class:`DistillRunner` follows PPOLagrangianRunner's conventions: ``learn(n, max_minutes)``,
+atomic checkpoints ``model_<k>.pt`` (format ``parkoursafe.depth_student``) with the optimizer, the
+GRU state, the env state and the RNG, so a resumed run equals an uninterrupted one bit for bit on
+CPU; TensorBoard scalars and a progress line; TorchScript exports of the student and of the depth
+encoder at the end.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import os
+import time
+from pathlib import Path
+
+import torch
+
+from parkoursafe.config import bounded, choice, from_dict, to_dict
+from parkoursafe.rl.checkpoint import CheckpointError, atomic_save, capture_rng_state, restore_rng_state
+from parkoursafe.rl.runner import LearnSummary, NonFiniteError, seed_everything
+from parkoursafe.rl.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor, StudentConfig,
+                                    distillation_loss, export_student, load_student_checkpoint)
+
+
+@dataclasses.dataclass(frozen=True)
+class DistillConfig:
+  seed: int = bounded(0, 0, None)
+  num_steps_per_env: int = bounded(24, 1, None)  # env steps per iteration
+  gradient_length: int = bounded(0, 0, None)  # truncated-BPTT chunk (steps); 0: the whole iteration
+  learning_rate: float = bounded(5e-4, 0.0, None)
+  max_grad_norm: float = bounded(1.0, 0.0, None)  # 0: no clipping
+  yaw_weight: float = bounded(1.0, 0.0, None)
+  teacher_latent: str = choice("history", ("history", "priv"))  # the teacher's deployable latent by default
+  save_interval: int = bounded(50, 1, None)
+  print_progress: bool = True
+  student: StudentConfig = dataclasses.field(default_factory=StudentConfig)
+
+
+def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module, dict]:
+  """The ROA actor of a teacher checkpoint (model_*.pt or a run folder: its latest), rebuilt from the
+  checkpoint's own train config, frozen. Returns (actor, info with path and sha256)."""
+  from parkoursafe.rl import find_latest_checkpoint
+  from parkoursafe.rl.parkour_runner import load_roa_checkpoint
+  from parkoursafe.rl.roa import ROAActor
+
+  p = Path(path)
+  if p.is_dir():
+    found = find_latest_checkpoint(p)
+    if found is None:
+      raise FileNotFoundError(f"--teacher {p}: no model_*.pt teacher checkpoint in this folder")
+    p = found
+  data = load_roa_checkpoint(p, map_location=device)
+  train_cfg = data["config"]["train_cfg"]
+  actor_cfg = {k: v for k, v in dict(train_cfg["actor"]).items() if k != "class_name"}
+  try:
+    actor = ROAActor(obs, train_cfg["obs_groups"], "actor", 12, **actor_cfg)
+    actor.load_state_dict(data["actor_state_dict"])
+  except Exception as e:
+    raise CheckpointError(f"teacher checkpoint {p} does not fit this env's observations ({type(e).__name__}: "
+                          f"{str(e)[:500]})") from e
+  actor = actor.to(device).eval()
+  for q in actor.parameters():
+    q.requires_grad_(False)
+  return actor, {"path": str(p), "sha256": hashlib.sha256(p.read_bytes()).hexdigest(), "iter": int(data["iter"])}
+
+
+class DistillRunner:
+  """Online DAgger: see the module doc. `teacher(obs) -> (N, 12)` labels; env: ParkourEnv with depth on."""
+
+  def __init__(self, env, teacher, cfg: DistillConfig, log_dir: str | None = None, device: str = "cpu",
+               teacher_info: dict | None = None):
+    self.env, self.teacher, self.cfg = env, teacher, cfg
+    self.device = torch.device(device)
+    self.log_dir = log_dir
+    self.teacher_info = teacher_info or {}
+    seed_everything(cfg.seed)
+    obs = env.get_observations()
+    if "depth" not in obs.keys():
+      raise ValueError("the student needs the env's depth frames: set env.obs.use_depth: true")
+    h, w = obs["depth"].shape[-2:]
+    s = cfg.student
+    if (s.depth_height, s.depth_width) != (h, w) or s.proprio_dim != obs["proprio"].shape[-1]:
+      raise ValueError(f"student config takes depth {(s.depth_height, s.depth_width)} and proprio {s.proprio_dim}, "
+                       f"the env gives depth {(h, w)} and proprio {obs['proprio'].shape[-1]}")
+    self.actor = StudentActor(s).to(self.device)
+    self.optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
+    self.hidden = self.actor.initial_hidden(env.num_envs, self.device)
+    self.current_learning_iteration = 0
+    self.last_checkpoint: Path | None = None
+    self.tot_steps = 0
+    self._writer = None
+
+  # -- one iteration
+  def _rollout_and_update(self) -> dict:
+    cfg, env, actor = self.cfg, self.env, self.actor
+    a, b = actor.yaw_slots
+    steps = cfg.num_steps_per_env
+    chunk = cfg.gradient_length or steps
+    obs = env.get_observations()
+    zero = torch.zeros((), device=self.device)
+    sums = {"action": zero.clone(), "yaw": zero.clone()}
+    ends = torch.zeros(4, device=self.device)  # episodes, waypoint fraction, success, fall
+    loss, in_chunk = zero.clone(), 0
+    for t in range(steps):
+      with torch.no_grad():
+        teacher_actions = self.teacher(obs)
+      yaw_target = obs["proprio"][:, a:b]
+      with torch.set_grad_enabled(bool(env.depth_refreshed)):  # graph only through new frames
+        latent = actor.depth_encoder(obs["depth"])
+      actions, yaw, self.hidden = actor.step(obs["proprio"], latent, self.hidden)
+      total, la, ly = distillation_loss(actions, teacher_actions, yaw, yaw_target, cfg.yaw_weight)
+      loss = loss + total
+      sums["action"] += la.detach()
+      sums["yaw"] += ly.detach()
+      in_chunk += 1
+      obs, _, dones, extras = env.step(actions.detach())
+      info = extras["episode_end"]
+      d = info["done"].float()
+      ends += torch.stack([d.sum(), (d * info["waypoint_fraction"]).sum(), (d * info["success"].float()).sum(),
+                           (d * info["fell"].float()).sum()])
+      self.hidden = self.hidden * (1.0 - dones.float())[:, None]
+      if in_chunk == chunk or t == steps - 1:
+        self.optimizer.zero_grad(set_to_none=True)
+        (loss / in_chunk).backward()
+        if cfg.max_grad_norm > 0:
+          torch.nn.utils.clip_grad_norm_(actor.parameters(), cfg.max_grad_norm)
+        self.optimizer.step()
+        self.hidden = self.hidden.detach()
+        loss, in_chunk = zero.clone(), 0
+    self.tot_steps += steps * env.num_envs
+    stats = {"loss/action": float(sums["action"] / steps), "loss/yaw": float(sums["yaw"] / steps)}
+    n_end = float(ends[0])
+    if n_end > 0:
+      stats.update({"episode/count": n_end, "episode/waypoint_fraction": float(ends[1]) / n_end,
+                    "episode/success": float(ends[2]) / n_end, "episode/fell": float(ends[3]) / n_end})
+    return stats
+
+  def _check_finite(self, iteration: int, stats: dict) -> None:
+    bad = [k for k, v in stats.items() if not math.isfinite(v)]
+    if bad:
+      raise NonFiniteError(iteration, f"non-finite distillation statistics {bad}")
+    finite = torch.stack([torch.isfinite(p).all() for p in self.actor.parameters()]).tolist()
+    names = [n for (n, _), ok in zip(self.actor.named_parameters(), finite) if not ok]
+    if names:
+      raise NonFiniteError(iteration, f"non-finite student parameters after the update: {names}")
+
+  # -- loop
+  def learn(self, num_iterations: int, max_minutes: float | None = None) -> LearnSummary:
+    if num_iterations < 0:
+      raise ValueError("num_iterations must be >= 0")
+    t_start = time.monotonic()
+    budget = None if max_minutes is None else 60.0 * max_minutes
+    start = self.current_learning_iteration
+    total = start + num_iterations
+    stopped = False
+    if self.log_dir is not None:
+      from torch.utils.tensorboard import SummaryWriter
+
+      self._writer = SummaryWriter(self.log_dir)
+    self.actor.train()
+    try:
+      for it in range(start, total):
+        t0 = time.monotonic()
+        stats = self._rollout_and_update()
+        iteration = it + 1
+        self._check_finite(iteration, stats)
+        self.current_learning_iteration = iteration
+        dt = time.monotonic() - t0
+        stats["perf/steps_per_s"] = self.cfg.num_steps_per_env * self.env.num_envs / max(dt, 1e-9)
+        self._log(iteration, total, stats, t_start)
+        if self.log_dir is not None and iteration % self.cfg.save_interval == 0:
+          self.save(os.path.join(self.log_dir, f"model_{iteration}.pt"))
+        elapsed = time.monotonic() - t_start
+        if budget is not None and iteration < total and (elapsed >= budget or elapsed + dt > budget):
+          stopped = True
+          print(f"Time limit of {max_minutes:g} min: stopping after iteration {iteration}", flush=True)
+          break
+      exported = {}
+      if self.log_dir is not None:
+        final = Path(self.log_dir) / f"model_{self.current_learning_iteration}.pt"
+        if self.last_checkpoint != final or not final.is_file():
+          self.save(final)
+        exported = export_student(self.actor, Path(self.log_dir) / "exported")
+    finally:
+      if self._writer is not None:
+        self._writer.close()
+        self._writer = None
+    return LearnSummary(iterations_done=self.current_learning_iteration - start,
+                        total_iterations=self.current_learning_iteration, stopped_by_time_limit=stopped,
+                        elapsed_s=time.monotonic() - t_start, checkpoint=self.last_checkpoint, exported=exported)
+
+  def _log(self, iteration: int, total: int, stats: dict, t_start: float) -> None:
+    if self._writer is not None:
+      for k, v in stats.items():
+        self._writer.add_scalar(f"Distill/{k}", v, iteration)
+    if self.cfg.print_progress:
+      wf = stats.get("episode/waypoint_fraction", float("nan"))
+      print(f"[{iteration}/{total}] {stats['perf/steps_per_s']:,.0f} steps/s | action mse {stats['loss/action']:.4f} "
+            f"| yaw mse {stats['loss/yaw']:.4f} | waypoints {wf:.3f} | {time.monotonic() - t_start:.0f} s", flush=True)
+
+  # -- checkpoints
+  def checkpoint_dict(self) -> dict:
+    return {
+      "format": STUDENT_CHECKPOINT_FORMAT, "format_version": STUDENT_CHECKPOINT_VERSION,
+      "iter": int(self.current_learning_iteration), "tot_steps": int(self.tot_steps),
+      "student_cfg": to_dict(self.cfg.student), "student_state_dict": self.actor.state_dict(),
+      "optimizer_state_dict": self.optimizer.state_dict(), "hidden": self.hidden.detach().clone(),
+      "distill_cfg": to_dict(self.cfg), "teacher": dict(self.teacher_info), "num_envs": int(self.env.num_envs),
+      "env_state": self.env.state_dict(), "rng_state": capture_rng_state(),
+    }
+
+  def save(self, path) -> Path:
+    self.last_checkpoint = atomic_save(self.checkpoint_dict(), path)
+    return self.last_checkpoint
+
+  def load(self, path) -> None:
+    """Restores everything `save` wrote (exact resume); CheckpointError if it does not fit."""
+    data = load_student_checkpoint(path, map_location=self.device)
+    for k in ("optimizer_state_dict", "hidden", "env_state", "rng_state", "iter"):
+      if k not in data:
+        raise CheckpointError(f"checkpoint {path} is not resumable: missing '{k}'")
+    if from_dict(StudentConfig, data["student_cfg"], str(path)) != self.cfg.student:
+      raise CheckpointError(f"checkpoint {path} was written with another student config: {data['student_cfg']}")
+    if int(data["num_envs"]) != self.env.num_envs:
+      raise CheckpointError(f"checkpoint {path} has {data['num_envs']} envs, this run {self.env.num_envs}")
+    self.actor.load_state_dict(data["student_state_dict"])
+    self.optimizer.load_state_dict(data["optimizer_state_dict"])
+    self.hidden = data["hidden"].to(self.device).clone()
+    self.env.load_state_dict(data["env_state"])
+    restore_rng_state(data["rng_state"])
+    self.current_learning_iteration = int(data["iter"])
+    self.tot_steps = int(data.get("tot_steps", 0))

@@ -1,0 +1,61 @@
+"""Deployable policy runtimes that do not depend on a concrete env: the avoid policy.
+
+`AvoidPolicy` loads the avoid policy's TorchScript export (``assets/policies/<name>/policy.pt``, written by
+PPOLagrangianRunner.export_policy: the deterministic actor with its observation normaliser) and acts on
+the observation group "avoid" (the 57-D layout of `envs.avoid.avoid_policy_observation`; the group
+"policy" of AvoidEnv is accepted too). The exported actor is feed-forward, so `reset` has no state to
+clear; a recurrent export is refused because rsl-rl's TorchScript exporters reset every world at once.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+  h = hashlib.sha256()
+  with open(path, "rb") as f:
+    for block in iter(lambda: f.read(1 << 20), b""):
+      h.update(block)
+  return h.hexdigest()
+
+
+class AvoidPolicy:
+  """`act(obs) -> (N, 12)` from obs["avoid"] (or obs["policy"]); `reset(dones)`; `sha256`, `path`."""
+
+  OBS_KEYS = ("avoid", "policy")
+
+  def __init__(self, path: str | os.PathLike, device: str | torch.device = "cpu"):
+    path = Path(path)
+    if path.is_dir():
+      path = path / "policy.pt"
+    if not path.is_file():
+      raise FileNotFoundError(f"avoid policy export not found: {path} (expected the TorchScript policy.pt)")
+    try:
+      self.module = torch.jit.load(str(path), map_location=device)
+    except Exception as e:  # not TorchScript, truncated, ...
+      raise RuntimeError(f"could not load the avoid policy {path} as TorchScript: {type(e).__name__}: {e}") from e
+    self.module.eval()
+    if any(name.startswith("hidden_state") for name, _ in self.module.named_buffers()):
+      raise NotImplementedError(f"{path} is a recurrent export: its reset() clears every world at once, so "
+                                "per-world resets are not possible; export a feed-forward avoid actor")
+    self.path, self.sha256, self.device = path, file_sha256(path), torch.device(device)
+
+  def observation(self, obs: TensorDict) -> torch.Tensor:
+    for key in self.OBS_KEYS:
+      if key in obs.keys():
+        return obs[key]
+    raise KeyError(f"the avoid policy needs the observation group 'avoid' (ParkourObsConfig.use_rays) or 'policy' "
+                   f"(AvoidEnv); this observation has {list(obs.keys())}")
+
+  @torch.no_grad()
+  def act(self, obs: TensorDict) -> torch.Tensor:
+    return self.module(self.observation(obs).float())
+
+  def reset(self, dones: torch.Tensor | None = None) -> None:
+    """Feed-forward actor: nothing to reset (kept for the common policy interface)."""

@@ -1,0 +1,284 @@
+"""Batched rollout collector for the selector dataset (Eq. 19) and the shards it writes.
+
+The pre-trained parkour policy drives a ParkourEnv on obstacle tracks that mix feasible and infeasible
+obstacles. Per step and world the collector records, into device buffers of `chunk_steps` rows, the reward,
+done / failure / success flags, the terrain index and whether the observation carries a new sensor frame;
+and, for every configured input (`selector.features`), that observation's features. Once per chunk the
+buffers go to the host in one copy each; only the frames that are new (distinct depth refreshes and the
+first observation of each episode) are kept. At the end the streams are cut into episodes
+(`dataset.segment_episodes`), split into train / validation by episode, and written as shards
+(``shard_00000.npz`` ... , whole episodes each) with ``metadata.json``: the config, seeds, the policies'
+sha256, counts per outcome and split, feature dimensions and the training frames' normalisation stats.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from parkoursafe.config import to_dict
+from parkoursafe.selector import dataset as D
+from parkoursafe.selector.features import FeatureExtractor, RefreshClock
+
+DATASET_FORMAT = "parkoursafe.selector_dataset"
+DATASET_VERSION = 1
+
+
+@dataclasses.dataclass
+class Rollout:
+  """Host arrays of one collection: steps (N, T) and the new frames, sorted world-major by time."""
+
+  reward: np.ndarray  # (N, T) float32
+  done: np.ndarray  # (N, T) bool
+  failed: np.ndarray  # (N, T) bool
+  success: np.ndarray  # (N, T) bool
+  terrain: np.ndarray  # (N, T) int64 terrain index of the observation's world
+  frame_world: np.ndarray  # (F,) int64
+  frame_step: np.ndarray  # (F,) int64 global step index (0 .. T-1)
+  features: dict[str, np.ndarray]  # kind -> (F, dim) float32
+
+
+class SelectorCollector:
+  """Rolls `parkour` (act/reset, ParkourPolicy interface) on `env` and records the selector streams."""
+
+  def __init__(self, env, parkour, extractors: dict[str, FeatureExtractor], clock: RefreshClock,
+               chunk_steps: int = 100):
+    if not extractors:
+      raise ValueError("the collector needs at least one input feature")
+    self.env, self.parkour, self.extractors, self.clock = env, parkour, extractors, clock
+    self.chunk_steps = int(chunk_steps)
+
+  @torch.no_grad()
+  def run(self, steps: int, progress=None) -> Rollout:
+    env, n, dev, c = self.env, self.env.num_envs, self.env.device, self.chunk_steps
+    obs = env.reset()
+    self.parkour.reset(torch.ones(n, dtype=torch.bool, device=dev))
+    reset_mask = torch.ones(n, dtype=torch.bool, device=dev)
+    bufs = {k: torch.zeros(c, n, dtype=dt, device=dev) for k, dt in
+            (("reward", torch.float32), ("done", torch.bool), ("failed", torch.bool), ("success", torch.bool),
+             ("refresh", torch.bool), ("terrain", torch.long))}
+    feats: dict[str, torch.Tensor] = {}
+    host: dict[str, list] = {k: [] for k in bufs}
+    frames: dict[str, list] = {"world": [], "step": [], **{k: [] for k in self.extractors}}
+    for step in range(steps):
+      j = step % c
+      actions = self.parkour.act(obs)  # first: the depth latent then belongs to this observation
+      bufs["refresh"][j] = self.clock.advance(reset_mask)
+      bufs["terrain"][j] = env.sim.world_terrain
+      for kind, extract in self.extractors.items():
+        x = extract(obs)
+        if kind not in feats:
+          feats[kind] = torch.zeros(c, n, x.shape[1], device=dev)
+        feats[kind][j] = x
+      obs, rew, dones, extras = env.step(actions)
+      info = extras["episode_end"]
+      bufs["reward"][j] = rew
+      bufs["done"][j] = dones
+      bufs["failed"][j] = info["terminated"] & ~info["success"]
+      bufs["success"][j] = info["success"]
+      self.parkour.reset(dones)
+      reset_mask = dones
+      if j == c - 1 or step == steps - 1:
+        self._flush(step - j, j + 1, bufs, feats, host, frames)
+        if progress is not None:
+          progress(step + 1, steps)
+    return self._assemble(host, frames)
+
+  def _flush(self, t0: int, rows: int, bufs, feats, host, frames) -> None:
+    """One host copy per buffer for the chunk; keeps only the new frames."""
+    cpu = {k: v[:rows].cpu().numpy() for k, v in bufs.items()}
+    for k in host:
+      host[k].append(cpu[k].T)  # (N, rows)
+    refresh = cpu["refresh"].T  # (N, rows), world-major like the frames below
+    world, t = np.nonzero(refresh)
+    frames["world"].append(world)
+    frames["step"].append(t + t0)
+    for kind, f in feats.items():
+      frames[kind].append(f[:rows].cpu().numpy().transpose(1, 0, 2)[refresh])
+
+  def _assemble(self, host, frames) -> Rollout:
+    arr = {k: np.concatenate(v, axis=1) for k, v in host.items()}
+    world, step = np.concatenate(frames["world"]), np.concatenate(frames["step"])
+    order = np.lexsort((step, world))
+    feats = {k: np.concatenate(frames[k])[order].astype(np.float32) for k in self.extractors}
+    return Rollout(reward=arr["reward"].astype(np.float32), done=arr["done"], failed=arr["failed"],
+                   success=arr["success"], terrain=arr["terrain"].astype(np.int64), frame_world=world[order],
+                   frame_step=step[order], features=feats)
+
+
+# ------------------------------------------------------------------------------------------ shards
+def obstacle_heights(bank) -> np.ndarray:
+  """(B,) highest box top above the start surface per bank terrain (0 without boxes)."""
+  from parkoursafe.selector.runtime import box_tops
+
+  t = bank.to_torch("cpu")
+  tops = box_tops(t["quat"], t["pos"], t["half"]) - t["start_height"][:, None]
+  return torch.where(t["active"], tops, torch.zeros_like(tops)).amax(dim=1).clamp_min(0).numpy()
+
+
+def write_dataset(rollout: Rollout, out_dir: str | os.PathLike, val_fraction: float, seed: int, metadata: dict,
+                  bank=None, shard_episodes: int = 4096) -> dict:
+  """Cuts the rollout into episodes, splits by episode, writes shards and metadata.json; returns the metadata."""
+  out = Path(out_dir)
+  out.mkdir(parents=True, exist_ok=True)
+  if any(out.glob("shard_*.npz")):
+    raise FileExistsError(f"{out} already holds dataset shards; choose another folder")
+  n, t = rollout.reward.shape
+  eps = D.segment_episodes(rollout.done, rollout.failed, rollout.success)
+  rows = rollout.frame_world * t + rollout.frame_step
+  frame_ep, frame_t = eps.step_episode[rows], eps.step_t[rows]
+  val = D.split_episodes(len(eps.ep_start), val_fraction, seed)
+  ep_terrain = rollout.terrain.ravel()[eps.ep_start]
+  ep_height = obstacle_heights(bank)[ep_terrain] if bank is not None else np.full(len(ep_terrain), np.nan)
+  reward = rollout.reward.ravel()
+  files = []
+  for k, e0 in enumerate(range(0, len(eps.ep_start), shard_episodes)):
+    e1 = min(e0 + shard_episodes, len(eps.ep_start))
+    s0, s1 = eps.ep_start[e0], eps.ep_start[e1 - 1] + eps.ep_length[e1 - 1]
+    sel = (frame_ep >= e0) & (frame_ep < e1)
+    shard = {"reward": reward[s0:s1], "ep_length": eps.ep_length[e0:e1], "ep_outcome": eps.ep_outcome[e0:e1],
+             "ep_world": eps.ep_world[e0:e1], "ep_terrain": ep_terrain[e0:e1], "ep_val": val[e0:e1],
+             "ep_obstacle_height": ep_height[e0:e1].astype(np.float32), "frame_ep": frame_ep[sel] - e0,
+             "frame_t": frame_t[sel], **{f"feat_{kind}": f[sel] for kind, f in rollout.features.items()}}
+    name = f"shard_{k:05d}.npz"
+    tmp = out / (name + ".tmp.npz")
+    np.savez(tmp, **shard)
+    os.replace(tmp, out / name)
+    files.append(name)
+  train_frames = ~val[frame_ep]
+  stats = {}
+  for kind, f in rollout.features.items():
+    if not np.isfinite(f).all():
+      raise FloatingPointError(f"input {kind}: non-finite features were collected")
+    mean, std = D.feature_stats(f[train_frames] if train_frames.any() else f)
+    stats[kind] = {"mean": mean.tolist(), "std": std.tolist()}
+  outcomes = {name: {"train": int(((eps.ep_outcome == i) & ~val).sum()),
+                     "val": int(((eps.ep_outcome == i) & val).sum())}
+              for i, name in enumerate(D.OUTCOME_NAMES)}
+  meta = {"format": DATASET_FORMAT, "version": DATASET_VERSION, **metadata, "shards": files,
+          "counts": {"worlds": int(n), "steps_per_world": int(t), "steps": int(n * t), "frames": int(len(frame_ep)),
+                     "episodes": int(len(eps.ep_start)), "val_episodes": int(val.sum()), "outcomes": outcomes},
+          "val_fraction": float(val_fraction), "split_seed": int(seed),
+          "feature_dims": {k: int(f.shape[1]) for k, f in rollout.features.items()}, "normalization": stats}
+  tmp = out / "metadata.json.tmp"
+  tmp.write_text(json.dumps(meta, indent=2, default=str))
+  os.replace(tmp, out / "metadata.json")
+  return meta
+
+
+# ------------------------------------------------------------------------------------------ loading
+@dataclasses.dataclass
+class SelectorData:
+  """Every shard of a dataset folder in memory, indices rebased to the whole dataset."""
+
+  meta: dict
+  reward: np.ndarray
+  ep_start: np.ndarray
+  ep_length: np.ndarray
+  ep_outcome: np.ndarray
+  ep_val: np.ndarray
+  ep_obstacle_height: np.ndarray
+  frame_ep: np.ndarray
+  frame_t: np.ndarray
+  features: dict[str, np.ndarray]
+
+  def samples(self, n: int, m: int, failure_reward: float = 0.0, pad_start: bool = True) -> D.Samples:
+    return D.window_samples(self.frame_ep, self.frame_t, self.reward, self.ep_start, self.ep_length, self.ep_outcome,
+                            n, m, failure_reward, pad_start)
+
+
+def load_dataset(folder: str | os.PathLike) -> SelectorData:
+  folder = Path(folder)
+  meta_path = folder / "metadata.json"
+  if not meta_path.is_file():
+    raise FileNotFoundError(f"no selector dataset in {folder} (metadata.json missing)")
+  meta = json.loads(meta_path.read_text())
+  if meta.get("format") != DATASET_FORMAT or meta.get("version") != DATASET_VERSION:
+    raise ValueError(f"{meta_path}: not a {DATASET_FORMAT} v{DATASET_VERSION} dataset "
+                     f"(format={meta.get('format')!r}, version={meta.get('version')!r})")
+  parts: dict[str, list] = {}
+  ep_offset = 0
+  for name in meta["shards"]:
+    path = folder / name
+    if not path.is_file():
+      raise FileNotFoundError(f"dataset shard {path} listed in metadata.json is missing")
+    with np.load(path) as z:
+      for k in z.files:
+        v = z[k]
+        if k == "frame_ep":
+          v = v + ep_offset
+        parts.setdefault(k, []).append(v)
+      ep_offset += len(z["ep_length"])
+  cat = {k: np.concatenate(v) for k, v in parts.items()}
+  ep_length = cat["ep_length"].astype(np.int64)
+  ep_start = np.concatenate([[0], np.cumsum(ep_length)[:-1]]).astype(np.int64)
+  feats = {k[len("feat_"):]: v.astype(np.float32) for k, v in cat.items() if k.startswith("feat_")}
+  return SelectorData(meta=meta, reward=cat["reward"].astype(np.float32), ep_start=ep_start, ep_length=ep_length,
+                      ep_outcome=cat["ep_outcome"], ep_val=cat["ep_val"].astype(bool),
+                      ep_obstacle_height=cat["ep_obstacle_height"], frame_ep=cat["frame_ep"].astype(np.int64),
+                      frame_t=cat["frame_t"].astype(np.int64), features=feats)
+
+
+def collection_metadata(cfg, seed: int, files: dict[str, str | None], wall_s: float) -> dict:
+  """The provenance block of metadata.json: config, seed, and the sha256 of every policy file used."""
+  from parkoursafe.rl.policies import file_sha256
+
+  hashes = {}
+  for role, path in files.items():
+    if path:
+      p = Path(path)
+      hashes[role] = {"path": str(p), "sha256": file_sha256(p) if p.is_file() else None}
+  return {"config": to_dict(cfg), "seed": int(seed), "policies": hashes, "collect_wall_s": round(wall_s, 2),
+          "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
+
+
+# ------------------------------------------------------------------------------------------ one call
+def resolve_policy_file(path: str) -> Path:
+  """The file a policy path stands for (a run folder -> its latest model_*.pt or exported/policy.pt), for hashing."""
+  from parkoursafe.rl.checkpoint import find_latest_checkpoint
+
+  p = Path(path)
+  if p.is_dir():
+    p = find_latest_checkpoint(p) or (p / "exported" / "policy.pt")
+  return p
+
+
+def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=print) -> dict:
+  """Builds the env (cfg.env, a ParkourEnvConfig) and the policies of a CollectConfig, collects cfg.steps
+  steps per world and writes the dataset to out_dir. Returns its metadata."""
+  from parkoursafe.envs.parkour import ParkourEnv
+  from parkoursafe.rl.student import ParkourPolicy
+
+  if not cfg.parkour_policy:
+    raise ValueError("collect.parkour_policy is empty: give the parkour student (or teacher export) to roll out")
+  t0 = time.monotonic()
+  env = ParkourEnv(cfg.env, device=device)
+  parkour = ParkourPolicy.load(cfg.parkour_policy, device=env.device, teacher_groups=cfg.teacher_groups)
+  depth2ray = None
+  if "depth_image" in cfg.inputs:
+    if not cfg.depth2ray:
+      raise ValueError("input depth_image needs collect.depth2ray (a trained Depth2Ray)")
+    from parkoursafe.rl.depth2ray import load_depth2ray
+
+    depth2ray = load_depth2ray(cfg.depth2ray, map_location=env.device)
+  extractors = {k: FeatureExtractor(k, parkour=parkour if k == "depth_latent" else None, depth2ray=depth2ray)
+                for k in cfg.inputs}
+  clock = RefreshClock(env, cfg.refresh_every)
+  collector = SelectorCollector(env, parkour, extractors, clock, cfg.chunk_steps)
+
+  def progress(done, total):
+    log(f"collect: {done}/{total} steps x {env.num_envs} worlds ({time.monotonic() - t0:.0f} s)")
+
+  rollout = collector.run(cfg.steps, progress)
+  files = {"parkour_policy": str(resolve_policy_file(cfg.parkour_policy)),
+           "depth2ray": str(resolve_policy_file(cfg.depth2ray)) if cfg.depth2ray else None}
+  meta = collection_metadata(cfg, seed, files, time.monotonic() - t0)
+  meta["refresh_every"] = clock.refresh_every
+  meta["device"] = str(env.device)
+  return write_dataset(rollout, out_dir, cfg.val_fraction, seed, meta, bank=env.bank, shard_episodes=cfg.shard_episodes)

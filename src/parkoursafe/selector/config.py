@@ -1,0 +1,105 @@
+"""Typed config of selector collection and training (``configs/train_selector.yaml``)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from parkoursafe.config import bounded, choice
+from parkoursafe.envs.curriculum import CurriculumConfig
+from parkoursafe.envs.parkour import ParkourEnvConfig, ParkourObsConfig
+from parkoursafe.selector.features import INPUTS
+from parkoursafe.selector.predictors import MODELS, PredictorConfig
+from parkoursafe.terrain.config import ObstacleTrackConfig, TerrainBankConfig, TerrainConfig
+
+
+def _mixed_obstacle_env() -> ParkourEnvConfig:
+  """Obstacle tracks from climbable (0.2 m) to far beyond the A1 (1.0 m), uniform over the bank, depth + rays on."""
+  terrain = TerrainBankConfig(kinds=("obstacle_track",), num_levels=9, num_variants=32, seed=1,
+                              terrain=TerrainConfig(max_boxes=4, obstacle_track=ObstacleTrackConfig(
+                                num_obstacles=1, height=(0.2, 1.0), height_mode="difficulty")))
+  return ParkourEnvConfig(num_envs=4096, terrain=terrain, curriculum=CurriculumConfig(enabled=False),
+                          obs=ParkourObsConfig(use_depth=True, use_rays=True))
+
+
+@dataclasses.dataclass(frozen=True)
+class CollectConfig:
+  env: ParkourEnvConfig = dataclasses.field(default_factory=_mixed_obstacle_env)
+  parkour_policy: str = ""  # student run folder / checkpoint (or a teacher TorchScript export: no depth latent)
+  teacher_groups: tuple[str, ...] = ("proprio", "scan", "priv", "history")  # input of a teacher export
+  depth2ray: str = ""  # Depth2Ray checkpoint, needed for the depth_image input
+  inputs: tuple[str, ...] = INPUTS  # features recorded at every new frame
+  steps: int = bounded(1500, 1, None)  # policy steps per world
+  chunk_steps: int = bounded(100, 1, None)  # device buffer rows between host copies
+  refresh_every: int = bounded(5, 1, 10000)  # frame rate without a depth camera (with one: its update_every)
+  val_fraction: float = bounded(0.2, 0.0, 0.99)
+  shard_episodes: int = bounded(4096, 1, None)
+
+  def __post_init__(self):
+    bad = [k for k in self.inputs if k not in INPUTS]
+    if bad or not self.inputs:
+      raise ValueError(f"inputs: {bad or 'empty'}; use a non-empty subset of {list(INPUTS)}")
+
+
+@dataclasses.dataclass(frozen=True)
+class SamplesConfig:
+  horizon: int = bounded(100, 1, 100000)  # m: the target is the mean of the next m rewards (paper: 100)
+  failure_reward: float = 0.0  # reward of the steps missing after a failure (the parkour reward's floor)
+  pad_start: bool = True  # early-episode windows padded with the first frame (what the runtime sees)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+  lr: float = bounded(1e-3, 0.0, 10.0)  # paper Sec. IV-C
+  weight_decay: float = bounded(1e-4, 0.0, 10.0)  # paper Sec. IV-C
+  batch_size: int = bounded(512, 1, None)
+  epochs: int = bounded(30, 1, None)
+  max_samples_per_epoch: int = bounded(0, 0, None)  # 0: every training sample each epoch
+  threshold_criterion: str = choice("balanced_accuracy", ("balanced_accuracy", "accuracy"))
+
+
+@dataclasses.dataclass(frozen=True)
+class GridConfig:
+  models: tuple[str, ...] = MODELS
+  histories: tuple[int, ...] = bounded((10, 20, 50), 1, 10000)  # n (paper: 10, 20, 50)
+  inputs: tuple[str, ...] = INPUTS
+
+  def __post_init__(self):
+    if any(m not in MODELS for m in self.models) or any(i not in INPUTS for i in self.inputs):
+      raise ValueError(f"models must be in {list(MODELS)} and inputs in {list(INPUTS)}")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainSelectorConfig:
+  seed: int = bounded(0, 0, None)
+  dataset: str = ""  # dataset folder used when --dataset is not given (and --collect writes here)
+  cell: str = "model=lstm,n=50,input=depth_latent"  # the single cell trained without --grid
+  collect: CollectConfig = dataclasses.field(default_factory=CollectConfig)
+  samples: SamplesConfig = dataclasses.field(default_factory=SamplesConfig)
+  predictor: PredictorConfig = dataclasses.field(default_factory=PredictorConfig)
+  train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
+  grid: GridConfig = dataclasses.field(default_factory=GridConfig)
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+  model: str
+  n: int
+  input: str
+
+  @property
+  def name(self) -> str:
+    return f"{self.model}_n{self.n}_{self.input}"
+
+
+def parse_cell(text: str) -> Cell:
+  """'model=mlp,n=20,input=depth_latent' -> Cell (every key required, nothing else allowed)."""
+  parts = dict(p.split("=", 1) for p in text.replace(" ", "").split(",") if "=" in p)
+  if set(parts) != {"model", "n", "input"} or len(text.split(",")) != 3:
+    raise ValueError(f"--cell {text!r}: expected model=<mlp|lstm>,n=<int>,input=<{'|'.join(INPUTS)}>")
+  if parts["model"] not in MODELS or parts["input"] not in INPUTS or not parts["n"].isdigit() or int(parts["n"]) < 1:
+    raise ValueError(f"--cell {text!r}: model in {list(MODELS)}, n a positive int, input in {list(INPUTS)}")
+  return Cell(parts["model"], int(parts["n"]), parts["input"])
+
+
+def grid_cells(grid: GridConfig) -> list[Cell]:
+  return [Cell(m, n, i) for m in grid.models for n in sorted(grid.histories, reverse=True) for i in grid.inputs]

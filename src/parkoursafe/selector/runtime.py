@@ -1,0 +1,240 @@
+"""Closed-loop policy switching (paper Eq. 18) as batched navigation methods, and two baselines.
+
+Every method here is a `NavigationMethod` (common interface of evaluation): ``name``, ``reset(mask)``,
+``act(obs) -> (N, 12)`` and ``active`` ((N,) long, 0 = parkour, 1 = avoid, after the last act). All run
+on the same `SwitchingRuntime`: at every step BOTH policies act on the observation, so their recurrent
+states keep advancing and a switch is seamless, and the executed action is picked per world with
+torch.where: a decision made on observation t controls the action of step t (control changes hands
+within one policy step). No host<->device sync in `act`.
+
+  PolicySelector      Eq. 18: a per-world history of the last n distinct frames (updated only when a new
+                      frame arrives, padded with the episode's first frame after a reset, as the dataset's
+                      windows are), r_hat = predictor(window), parkour iff r_hat > theta. Optional
+                      hysteresis h (off by default, the paper's rule): a world on parkour switches to avoid
+                      only when r_hat <= theta - h, one on avoid back only when r_hat > theta + h; the first
+                      decision of an episode uses the plain rule.
+  OracleSelector      knows the terrain: parkour unless the next obstacle ahead of the robot (the nearest
+                      active box whose far end is ahead, within `lookahead`) rises more than
+                      `climbable_height` above the start surface. Gaps are not judged (no box to measure).
+  ReachAvoidSelector  ABS-style, analytic: the reach-avoid value V = (closest ray distance within the
+                      frontal cone +-cone_deg) - safe_distance, from the 2-D ray fan; V < 0 (an obstacle
+                      closer than safe_distance ahead: a collision is imminent for a policy running straight
+                      at it) switches to avoid. ABS learns V from rollouts; this is the hand-made surrogate.
+                      The fan is horizontal at base height, so boxes lower than the ray plane do not count.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDict
+
+from parkoursafe.selector.features import FeatureExtractor, RefreshClock
+
+PARKOUR, AVOID = 0, 1
+
+
+class WindowBuffer:
+  """Per-world ring buffer of the last n frames with a head per world (worlds get frames at different
+  steps). A reset marks a world pending: its next frame fills the whole window."""
+
+  def __init__(self, num_envs: int, n: int, dim: int, device):
+    self.n = int(n)
+    self.buf = torch.zeros(num_envs, self.n, dim, device=device)
+    self.head = torch.zeros(num_envs, dtype=torch.long, device=device)  # next slot = the oldest entry
+    self.pending = torch.ones(num_envs, dtype=torch.bool, device=device)
+    self._rows = torch.arange(num_envs, device=device)
+    self._offsets = torch.arange(self.n, device=device)
+
+  def reset(self, mask: torch.Tensor) -> None:
+    self.pending = self.pending | mask
+
+  def push(self, x: torch.Tensor, mask: torch.Tensor) -> None:
+    fill, write = mask & self.pending, mask & ~self.pending
+    slot = self.buf[self._rows, self.head]
+    self.buf[self._rows, self.head] = torch.where(write[:, None], x, slot)
+    self.head = torch.where(write, (self.head + 1) % self.n, self.head)
+    self.buf = torch.where(fill[:, None, None], x[:, None, :].expand_as(self.buf), self.buf)
+    self.head = torch.where(fill, 0, self.head)
+    self.pending = self.pending & ~mask
+
+  def ordered(self) -> torch.Tensor:
+    """(N, n, dim), oldest first."""
+    idx = (self.head[:, None] + self._offsets) % self.n
+    return self.buf.gather(1, idx[:, :, None].expand_as(self.buf))
+
+
+class SwitchingRuntime:
+  """Both policies act every step; `decide(obs) -> (N,) bool use_parkour` picks per world."""
+
+  name = "switching"
+
+  def __init__(self, parkour, avoid, name: str | None = None):
+    self.parkour, self.avoid = parkour, avoid
+    self.name = name or self.name
+    self.active: torch.Tensor | None = None
+
+  def reset(self, mask: torch.Tensor) -> None:
+    self.parkour.reset(mask)
+    self.avoid.reset(mask)
+    self._on_reset(mask)
+
+  @torch.no_grad()
+  def act(self, obs: TensorDict) -> torch.Tensor:
+    a_parkour = self.parkour.act(obs)  # first: the parkour policy's depth latent then encodes this observation
+    a_avoid = self.avoid.act(obs)
+    use_parkour = self.decide(obs)
+    self.active = torch.where(use_parkour, PARKOUR, AVOID)
+    return torch.where(use_parkour[:, None], a_parkour, a_avoid)
+
+  def decide(self, obs: TensorDict) -> torch.Tensor:
+    raise NotImplementedError
+
+  def _on_reset(self, mask: torch.Tensor) -> None:
+    pass
+
+
+def hysteresis_rule(value: torch.Tensor, theta: float, h: float, on_parkour: torch.Tensor,
+                    fresh: torch.Tensor) -> torch.Tensor:
+  """Eq. 18 (h = 0: parkour iff value > theta) with an optional dead band of +-h around theta for worlds
+  that already decided once (fresh: no decision yet this episode -> the plain rule)."""
+  plain = value > theta
+  if h <= 0:
+    return plain
+  keep = torch.where(on_parkour, value > theta - h, value > theta + h)
+  return torch.where(fresh, plain, keep)
+
+
+class PolicySelector(SwitchingRuntime):
+  """Eq. 18 with a trained reward predictor (see the module docstring)."""
+
+  name = "selector"
+
+  def __init__(self, parkour, avoid, predictor, theta: float, features: FeatureExtractor, clock: RefreshClock,
+               hysteresis: float = 0.0, name: str | None = None):
+    super().__init__(parkour, avoid, name)
+    self.predictor = predictor.eval()
+    self.theta, self.hysteresis = float(theta), float(hysteresis)
+    if not math.isfinite(self.theta) and self.hysteresis > 0:
+      raise ValueError("hysteresis needs a finite theta")
+    self.features, self.clock = features, clock
+    self.window: WindowBuffer | None = None
+    self._reset_pending: torch.Tensor | None = None
+    self._fresh: torch.Tensor | None = None
+    self.r_hat: torch.Tensor | None = None
+
+  @classmethod
+  def from_file(cls, path, parkour, avoid, env, depth2ray=None, hysteresis: float = 0.0, name: str | None = None):
+    """A selector from a trained cell's predictor.pt (its input kind, n and theta), on `env`'s frame clock."""
+    from parkoursafe.selector.train import load_predictor
+
+    predictor, theta, record = load_predictor(path, device=env.device)
+    features = FeatureExtractor(record["input"], parkour=parkour if record["input"] == "depth_latent" else None,
+                                depth2ray=depth2ray)
+    return cls(parkour, avoid, predictor, theta, features, RefreshClock(env), hysteresis,
+               name or f"selector_{record['model']}_n{record['history']}_{record['input']}")
+
+  def _lazy(self, x: torch.Tensor) -> None:
+    if self.window is None:
+      n = x.shape[0]
+      self.window = WindowBuffer(n, self.predictor.history, x.shape[1], x.device)
+      self._reset_pending = torch.ones(n, dtype=torch.bool, device=x.device)
+      self._fresh = torch.ones(n, dtype=torch.bool, device=x.device)
+      self.active = torch.full((n,), PARKOUR, dtype=torch.long, device=x.device)
+
+  def _on_reset(self, mask: torch.Tensor) -> None:
+    if self.window is not None:
+      self.window.reset(mask)
+      self._reset_pending = self._reset_pending | mask
+      self._fresh = self._fresh | mask
+
+  def decide(self, obs: TensorDict) -> torch.Tensor:
+    x = self.features(obs)
+    self._lazy(x)
+    refresh = self.clock.advance(self._reset_pending)
+    self._reset_pending = torch.zeros_like(self._reset_pending)
+    self.window.push(x, refresh)
+    self.r_hat = self.predictor(self.window.ordered())
+    use = hysteresis_rule(self.r_hat, self.theta, self.hysteresis, self.active == PARKOUR, self._fresh)
+    self._fresh = torch.zeros_like(self._fresh)
+    return use
+
+
+def box_tops(quat: torch.Tensor, pos: torch.Tensor, half: torch.Tensor) -> torch.Tensor:
+  """(..., K) highest z of each (possibly rotated) box: pos_z + sum_j |R_zj| half_j."""
+  w, x, y, z = quat.unbind(-1)
+  r_z = torch.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], dim=-1)
+  return pos[..., 2] + (r_z.abs() * half).sum(-1)
+
+
+class OracleSelector(SwitchingRuntime):
+  """Knows each world's terrain (the env's terrain bank) and whether the next obstacle is climbable."""
+
+  name = "oracle"
+
+  def __init__(self, env, parkour, avoid, climbable_height: float = 0.45, lookahead: float = 100.0,
+               name: str | None = None):
+    super().__init__(parkour, avoid, name)
+    self.env, self.climbable_height, self.lookahead = env, float(climbable_height), float(lookahead)
+    bank = env.bank.to_torch(env.device)
+    tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
+    self.infeasible = bank["active"] & (tops > self.climbable_height)  # (B, K)
+    self.active_box = bank["active"]
+    self.x_start = bank["pos"][..., 0] - bank["half"][..., 0]
+    self.x_end = bank["pos"][..., 0] + bank["half"][..., 0]
+
+  def next_obstacle_feasible(self) -> torch.Tensor:
+    """(N,) bool: no box ahead within lookahead, or the nearest one ahead is climbable."""
+    terrain = self.env.sim.world_terrain
+    x = self.env.base_pos[:, 0:1]
+    x_start, x_end = self.x_start[terrain], self.x_end[terrain]
+    ahead = self.active_box[terrain] & (x_end > x) & (x_start - x < self.lookahead)
+    dist = torch.where(ahead, x_start - x, torch.full_like(x_start, math.inf))
+    nearest = dist.argmin(dim=1, keepdim=True)
+    any_ahead = ahead.any(dim=1)
+    bad = self.infeasible[terrain].gather(1, nearest).squeeze(1)
+    return ~(any_ahead & bad)
+
+  def decide(self, obs: TensorDict) -> torch.Tensor:
+    return self.next_obstacle_feasible()
+
+
+class ReachAvoidSelector(SwitchingRuntime):
+  """Analytic reach-avoid switch on the 2-D ray fan (see the module docstring)."""
+
+  name = "reach_avoid"
+
+  def __init__(self, parkour, avoid, ray_angles, rays: FeatureExtractor, safe_distance: float = 1.0,
+               cone_deg: float = 25.0, hysteresis: float = 0.0, name: str | None = None):
+    super().__init__(parkour, avoid, name)
+    angles = torch.as_tensor(ray_angles, dtype=torch.float32)
+    self.frontal = torch.nonzero(angles.abs() <= math.radians(cone_deg) + 1e-6).squeeze(1)  # index: no mask sync
+    if len(self.frontal) == 0:
+      raise ValueError(f"no ray within +-{cone_deg} deg of the heading")
+    if rays.kind not in ("ray", "depth_image"):
+      raise ValueError("ReachAvoidSelector needs encoded rays: a FeatureExtractor of kind 'ray' or 'depth_image'")
+    self.rays, self.safe_distance, self.hysteresis = rays, float(safe_distance), float(hysteresis)
+    self._fresh: torch.Tensor | None = None
+    self.value: torch.Tensor | None = None
+
+  def _on_reset(self, mask: torch.Tensor) -> None:
+    if self._fresh is not None:
+      self._fresh = self._fresh | mask
+
+  def reach_avoid_value(self, obs: TensorDict) -> torch.Tensor:
+    """(N,) metres of frontal clearance beyond safe_distance (< 0: switch to avoid)."""
+    dist = torch.exp2(self.rays(obs))  # inverse of the fan's log2 encoding (sensors.kernels.ray_encoding)
+    if self.frontal.device != dist.device:
+      self.frontal = self.frontal.to(dist.device)
+    return dist.index_select(1, self.frontal).min(dim=1).values - self.safe_distance
+
+  def decide(self, obs: TensorDict) -> torch.Tensor:
+    self.value = self.reach_avoid_value(obs)
+    n = self.value.shape[0]
+    if self._fresh is None:
+      self._fresh = torch.ones(n, dtype=torch.bool, device=self.value.device)
+      self.active = torch.full((n,), PARKOUR, dtype=torch.long, device=self.value.device)
+    use = hysteresis_rule(self.value, 0.0, self.hysteresis, self.active == PARKOUR, self._fresh)
+    self._fresh = torch.zeros_like(self._fresh)
+    return use

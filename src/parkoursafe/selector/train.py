@@ -1,0 +1,237 @@
+"""Training of the reward predictors (paper Sec. IV-C) and the choice of the switching threshold theta.
+
+One cell = (model, history n, input). Samples come from `SelectorData.samples` (Eq. 19, split by episode);
+the loss is the MSE on the z-scored target (Adam, lr 1e-3, weight decay 1e-4). After every epoch the
+model is scored on the validation episodes; the epoch with the lowest validation MSE is kept. Theta is then
+chosen on the validation samples' predictions: the rule "parkour iff r_hat > theta" is scored against the
+label "the parkour episode does not fail within this sample's horizon" and theta maximises the balanced
+accuracy (mean of the true-parkour and true-avoid rates; plain accuracy as an option). It is the midpoint
+between two neighbouring predictions, so it never sits on a validation value. Theta never sees test tracks.
+
+A cell writes ``cells/<name>/``: ``checkpoint.pt`` (atomic, every epoch: model, optimizer, best state, RNG,
+history; a resumed cell continues from it bit for bit on CPU), ``predictor.pt`` (the final predictor with
+its normalisation, theta and metrics: what the runtime loads), ``result.json``, and TensorBoard scalars.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from parkoursafe.config import to_dict
+from parkoursafe.rl.checkpoint import atomic_save
+from parkoursafe.selector.config import Cell, TrainSelectorConfig
+from parkoursafe.selector.dataset import window_indices
+from parkoursafe.selector.predictors import PredictorConfig, make_predictor
+
+PREDICTOR_FORMAT = "parkoursafe.selector_predictor"
+PREDICTOR_VERSION = 1
+
+
+# ------------------------------------------------------------------------------------------ theta
+def choose_threshold(pred: np.ndarray, safe: np.ndarray, criterion: str = "balanced_accuracy") -> dict:
+  """Best theta for "parkour iff pred > theta" against `safe` (True: parkour would not fail).
+
+  Every split between two distinct sorted predictions is a candidate (plus below all and above all);
+  returns theta (midpoint of the split), its score, accuracy, balanced accuracy and both class rates.
+  Ties in the score go to the lowest theta (prefer parkour, the faster policy)."""
+  pred, safe = np.asarray(pred, dtype=np.float64), np.asarray(safe, dtype=bool)
+  if pred.ndim != 1 or len(pred) == 0 or pred.shape != safe.shape:
+    raise ValueError("choose_threshold needs non-empty 1-D predictions and labels of the same length")
+  order = np.argsort(pred, kind="stable")
+  p, s = pred[order], safe[order]
+  m = len(p)
+  cs_safe = np.concatenate([[0], np.cumsum(s)])
+  cs_fail = np.concatenate([[0], np.cumsum(~s)])
+  n_safe, n_fail = int(cs_safe[-1]), int(cs_fail[-1])
+  i = np.arange(m + 1)  # split: p[:i] -> avoid, p[i:] -> parkour
+  valid = np.ones(m + 1, dtype=bool)
+  valid[1:m] = p[1:] > p[:-1]
+  parkour_safe = n_safe - cs_safe[i]  # safe samples sent to parkour (correct)
+  avoid_fail = cs_fail[i]  # failing samples sent to avoid (correct)
+  acc = (parkour_safe + avoid_fail) / m
+  tpr = parkour_safe / n_safe if n_safe else np.ones(m + 1)
+  tnr = avoid_fail / n_fail if n_fail else np.ones(m + 1)
+  bal = 0.5 * (tpr + tnr)
+  score = np.where(valid, bal if criterion == "balanced_accuracy" else acc, -np.inf)
+  k = int(np.argmax(score))
+  span = max(1.0, abs(p[-1] - p[0]))
+  theta = p[0] - span if k == 0 else (p[-1] + span if k == m else 0.5 * (p[k - 1] + p[k]))
+  return {"theta": float(theta), "criterion": criterion, "score": float(score[k]), "accuracy": float(acc[k]),
+          "balanced_accuracy": float(bal[k]), "parkour_rate_safe": float(tpr[k]), "avoid_rate_failing": float(tnr[k]),
+          "parkour_fraction": float((m - k) / m), "val_samples": m, "val_failing": n_fail}
+
+
+# ------------------------------------------------------------------------------------------ one cell
+class CellData:
+  """The samples of one (n, input) on the device: frame features and (anchor, first, target) per split."""
+
+  def __init__(self, data, cell: Cell, cfg: TrainSelectorConfig, device):
+    if cell.input not in data.features:
+      raise KeyError(f"the dataset has no input {cell.input!r}; it holds {sorted(data.features)}")
+    sc = cfg.samples
+    s = data.samples(cell.n, sc.horizon, sc.failure_reward, sc.pad_start)
+    val = data.ep_val[s.episode]
+    self.n = cell.n
+    self.frames = torch.from_numpy(data.features[cell.input]).to(device)
+    as_t = lambda a, dt=torch.long: torch.from_numpy(np.ascontiguousarray(a)).to(device=device, dtype=dt)  # noqa: E731
+    self.train = {k: as_t(getattr(s, k)[~val], dt) for k, dt in (("anchor", torch.long), ("first", torch.long),
+                                                                  ("target", torch.float32))}
+    self.val = {k: as_t(getattr(s, k)[val], dt) for k, dt in (("anchor", torch.long), ("first", torch.long),
+                                                              ("target", torch.float32))}
+    self.val_safe = ~s.fails[val]
+    if len(self.train["anchor"]) == 0 or len(self.val["anchor"]) == 0:
+      raise ValueError(f"cell {cell.name}: {len(self.train['anchor'])} training and {len(self.val['anchor'])} "
+                       "validation samples; collect more episodes (or lower n / the horizon)")
+    stats = data.meta["normalization"][cell.input]
+    self.in_mean, self.in_std = np.asarray(stats["mean"]), np.asarray(stats["std"])
+    t = s.target[~val].astype(np.float64)
+    self.target_mean, self.target_std = float(t.mean()), float(max(t.std(), 1e-6))
+
+  def windows(self, split: dict, idx: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    w = window_indices(split["anchor"][idx], split["first"][idx], self.n)
+    return self.frames[w], split["target"][idx]
+
+
+@torch.no_grad()
+def predict_split(model, data: CellData, split: dict, batch: int = 8192) -> torch.Tensor:
+  model.eval()
+  out = []
+  for i in range(0, len(split["anchor"]), batch):
+    x, _ = data.windows(split, torch.arange(i, min(i + batch, len(split["anchor"])), device=data.frames.device))
+    out.append(model(x))
+  return torch.cat(out)
+
+
+def train_cell(cell: Cell, data, cfg: TrainSelectorConfig, out_dir: Path, device="cpu", deadline: float | None = None,
+               writer=None, log=print) -> dict:
+  """Trains one cell (resuming its checkpoint if there is one); returns its result (status "done" or
+  "stopped" when the deadline came first)."""
+  out_dir.mkdir(parents=True, exist_ok=True)
+  tc = cfg.train
+  if (out_dir / "result.json").is_file():
+    result = json.loads((out_dir / "result.json").read_text())
+    if result.get("status") == "done" and result.get("epochs", 0) >= tc.epochs:
+      return result
+  cd = CellData(data, cell, cfg, device)
+  torch.manual_seed(cfg.seed)
+  model = make_predictor(cell.model, cell.n, cd.frames.shape[1], cfg.predictor).to(device)
+  model.set_normalization(cd.in_mean, cd.in_std, cd.target_mean, cd.target_std)
+  opt = torch.optim.Adam(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+  gen = torch.Generator(device="cpu").manual_seed(cfg.seed)
+  state = {"epoch": 0, "best_mse": math.inf, "best_epoch": -1, "best_model": copy.deepcopy(model.state_dict()),
+           "history": []}
+  ckpt_path = out_dir / "checkpoint.pt"
+  if ckpt_path.is_file():
+    ck = torch.load(ckpt_path, map_location=device, weights_only=True)
+    if ck.get("cell") != cell.name:
+      raise ValueError(f"{ckpt_path} belongs to cell {ck.get('cell')!r}, not {cell.name!r}")
+    model.load_state_dict(ck["model"])
+    opt.load_state_dict(ck["optimizer"])
+    gen.set_state(ck["generator"])
+    torch.set_rng_state(ck["torch_rng"])
+    state = ck["state"]
+    log(f"[{cell.name}] resumed at epoch {state['epoch']}")
+  n_train = len(cd.train["anchor"])
+  per_epoch = min(n_train, tc.max_samples_per_epoch) if tc.max_samples_per_epoch else n_train
+  status = "done"
+  while state["epoch"] < tc.epochs:
+    if deadline is not None and time.monotonic() > deadline:
+      status = "stopped"
+      break
+    model.train()
+    perm = torch.randperm(n_train, generator=gen)[:per_epoch].to(device)
+    total, count = 0.0, 0
+    for i in range(0, per_epoch, tc.batch_size):
+      x, y = cd.windows(cd.train, perm[i:i + tc.batch_size])
+      loss = torch.mean((model.normalized_output(x) - (y - model.target_mean) / model.target_std) ** 2)
+      if not torch.isfinite(loss):
+        raise FloatingPointError(f"[{cell.name}] non-finite training loss at epoch {state['epoch']}")
+      opt.zero_grad(set_to_none=True)
+      loss.backward()
+      opt.step()
+      total += float(loss.detach()) * len(y)  # one sync per minibatch: training, not the env step path
+      count += len(y)
+    pred = predict_split(model, cd, cd.val)
+    val_mse = float(torch.mean((pred - cd.val["target"]) ** 2))
+    state["epoch"] += 1
+    entry = {"epoch": state["epoch"], "train_loss": total / max(count, 1), "val_mse": val_mse}
+    state["history"].append(entry)
+    if val_mse < state["best_mse"]:
+      state.update(best_mse=val_mse, best_epoch=state["epoch"], best_model=copy.deepcopy(model.state_dict()))
+    if writer is not None:
+      writer.add_scalar(f"{cell.name}/train_loss_normalized", entry["train_loss"], state["epoch"])
+      writer.add_scalar(f"{cell.name}/val_mse", val_mse, state["epoch"])
+    log(f"[{cell.name}] epoch {state['epoch']}/{tc.epochs} train {entry['train_loss']:.4f} (z-scored) "
+        f"val MSE {val_mse:.3e}")
+    atomic_save({"cell": cell.name, "model": model.state_dict(), "optimizer": opt.state_dict(),
+                 "generator": gen.get_state(), "torch_rng": torch.get_rng_state(), "state": state}, ckpt_path)
+  if state["best_epoch"] < 0:  # stopped before the first epoch finished
+    result = {"cell": to_dict(cell), "name": cell.name, "status": "stopped", "epochs": 0}
+    (out_dir / "result.json").write_text(json.dumps(result, indent=2))
+    return result
+  model.load_state_dict(state["best_model"])
+  pred = predict_split(model, cd, cd.val).cpu().numpy()
+  choice = choose_threshold(pred, cd.val_safe, tc.threshold_criterion)
+  result = {"cell": to_dict(cell), "name": cell.name, "status": status, "epochs": state["epoch"],
+            "best_epoch": state["best_epoch"], "val_mse": state["best_mse"],
+            "val_mse_constant": float(np.mean((cd.val["target"].cpu().numpy() - cd.target_mean) ** 2)),
+            "train_samples": n_train, "val_samples": int(len(pred)), **choice}
+  save_predictor(out_dir / "predictor.pt", model, cell, cfg.predictor, choice["theta"], result)
+  (out_dir / "result.json").write_text(json.dumps(result, indent=2))
+  if writer is not None:
+    writer.add_scalar(f"{cell.name}/theta", choice["theta"], state["epoch"])
+    writer.add_scalar(f"{cell.name}/val_balanced_accuracy", choice["balanced_accuracy"], state["epoch"])
+  return result
+
+
+# ------------------------------------------------------------------------------------------ saved predictors
+def save_predictor(path: Path, model, cell: Cell, pcfg: PredictorConfig, theta: float, metrics: dict) -> None:
+  atomic_save({"format": PREDICTOR_FORMAT, "version": PREDICTOR_VERSION, "model": cell.model, "history": cell.n,
+               "input": cell.input, "feature_dim": model.feature_dim, "predictor_config": to_dict(pcfg),
+               "state_dict": model.state_dict(), "theta": float(theta), "metrics": metrics}, path)
+
+
+def load_predictor(path, device="cpu"):
+  """-> (predictor in eval mode, theta, the saved record). Raises on a missing or foreign file."""
+  path = Path(path)
+  if not path.is_file():
+    raise FileNotFoundError(f"selector predictor not found: {path}")
+  data = torch.load(path, map_location=device, weights_only=True)
+  if not isinstance(data, dict) or data.get("format") != PREDICTOR_FORMAT or data.get("version") != PREDICTOR_VERSION:
+    raise ValueError(f"{path} is not a {PREDICTOR_FORMAT} v{PREDICTOR_VERSION} file")
+  from parkoursafe.config import from_dict
+
+  pcfg = from_dict(PredictorConfig, data["predictor_config"], str(path))
+  model = make_predictor(data["model"], data["history"], data["feature_dim"], pcfg).to(device)
+  model.load_state_dict(data["state_dict"])
+  return model.eval(), float(data["theta"]), data
+
+
+# ------------------------------------------------------------------------------------------ tables
+def write_results(results: list[dict], run_dir: Path, meta: dict) -> None:
+  """results.json and results.md (Table II layout: one row per cell) beside the cells."""
+  (run_dir / "results.json").write_text(json.dumps({"dataset": meta, "cells": results}, indent=2, default=str))
+  head = ("| model | n | input | status | epochs | val MSE | const. MSE | theta | bal. acc. | acc. | parkour frac. |"
+          " train / val samples |")
+  criterion = results[0].get("criterion", "-") if results else "-"
+  lines = [f"# Selector predictors (validation episodes; theta by {criterion})",
+           "", f"Dataset: {meta.get('path', '?')}, {meta.get('episodes', '?')} episodes "
+           f"({meta.get('val_episodes', '?')} validation), horizon m = {meta.get('horizon', '?')}.", "", head,
+           "|" + "---|" * 12]
+  for r in results:
+    c = r["cell"]
+    if r.get("epochs", 0) == 0:
+      lines.append(f"| {c['model']} | {c['n']} | {c['input']} | {r['status']} | 0 |" + " - |" * 7)
+      continue
+    lines.append(f"| {c['model']} | {c['n']} | {c['input']} | {r['status']} | {r['epochs']} | {r['val_mse']:.3e} | "
+                 f"{r['val_mse_constant']:.3e} | {r['theta']:.4g} | {r['balanced_accuracy']:.3f} | "
+                 f"{r['accuracy']:.3f} | "
+                 f"{r['parkour_fraction']:.3f} | {r['train_samples']} / {r['val_samples']} |")
+  (run_dir / "results.md").write_text("\n".join(lines) + "\n")

@@ -1,0 +1,115 @@
+"""Depth2Ray: the ResNet-style net's shapes and encoding round trip, the frame history, the split by
+world, and `train_parkour.py --phase depth2ray` end to end on CPU (collects on a tiny AvoidEnv with
+the depth camera, trains, reports per-ray errors in metres, drives AvoidEnv with ray_source depth)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from parkoursafe.rl.depth2ray import (Depth2Ray, Depth2RayConfig, FrameHistory, encoded_to_metres, load_depth2ray,
+                                      ray_errors_m, save_depth2ray, split_by_world)
+from parkoursafe.sensors.rays import encode_ray_distances
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+  n = torch.get_num_threads()
+  torch.set_num_threads(1)
+  yield
+  torch.set_num_threads(n)
+
+
+def test_shapes_range_and_encoding_round_trip(tmp_path):
+  torch.manual_seed(0)
+  one = Depth2Ray(Depth2RayConfig(depth_height=16, depth_width=24, widths=(4, 8, 8, 16))).eval()
+  out = one(torch.rand(3, 16, 24) - 0.5)
+  assert out.shape == (3, 11)
+  assert (out >= math.log2(0.1) - 1e-6).all() and (out <= math.log2(6.0) + 1e-6).all()
+  two = Depth2Ray(Depth2RayConfig(depth_height=16, depth_width=24, frames=2, widths=(4, 8, 8, 16)))
+  assert two(torch.rand(3, 2, 16, 24)).shape == (3, 11)
+  with pytest.raises(ValueError, match="frame"):
+    two(torch.rand(3, 16, 24))
+  # the output space is the RayFan's encoding: metres -> encode -> inverse gives the metres back
+  d = torch.tensor([[0.1, 0.5, 1.0, 2.0, 6.0]])
+  enc = encode_ray_distances(d)
+  assert enc.tolist()[0] == pytest.approx([math.log2(v) for v in d[0].tolist()], abs=1e-6)
+  assert torch.allclose(encoded_to_metres(enc), d, rtol=1e-6)
+  save_depth2ray(one, tmp_path / "d2r.pt")
+  back = load_depth2ray(tmp_path / "d2r.pt")
+  x = torch.rand(2, 16, 24) - 0.5
+  assert torch.equal(back(x), one(x))
+
+
+def test_ray_errors_in_metres_by_hand():
+  model = Depth2Ray(Depth2RayConfig(depth_height=8, depth_width=8, num_rays=2, widths=(2, 2, 2, 2))).eval()
+  with torch.no_grad():
+    for p in model.parameters():
+      p.zero_()
+    model.head.bias.copy_(torch.tensor([1.0, 0.0]))  # predicts 2 m and 1 m for any image
+  rays = encode_ray_distances(torch.tensor([[1.0, 1.0], [4.0, 0.5]]))
+  e = ray_errors_m(model, torch.zeros(2, 1, 8, 8), rays)
+  assert e["mae_m_per_ray"] == pytest.approx([(1.0 + 2.0) / 2, (0.0 + 0.5) / 2])
+  assert e["mae_m"] == pytest.approx((1.5 + 0.25) / 2)
+
+
+def test_frame_history_and_split():
+  img = torch.zeros(2, 1, 1)
+  h = FrameHistory(3, img)
+  h.observe(torch.ones(2, 1, 1), True, None)
+  h.observe(2 * torch.ones(2, 1, 1), False, None)  # no refresh: unchanged
+  buf = h.observe(3 * torch.ones(2, 1, 1), True, torch.tensor([False, True]))
+  assert buf[:, :, 0, 0].tolist() == [[0.0, 1.0, 3.0], [3.0, 3.0, 3.0]]  # world 1 reset: filled with its frame
+  train, val = split_by_world(torch.tensor([0, 1, 2, 3, 0, 3]), 4, 0.25)
+  assert val.tolist() == [False, False, False, True, False, True] and torch.equal(train, ~val)
+
+
+def load_script():
+  spec = importlib.util.spec_from_file_location("train_parkour", ROOT / "scripts" / "train_parkour.py")
+  mod = importlib.util.module_from_spec(spec)
+  sys.modules["train_parkour"] = mod
+  spec.loader.exec_module(mod)
+  return mod
+
+
+def test_depth2ray_phase_end_to_end(tmp_path):
+  cfg = yaml.safe_load((ROOT / "configs" / "train_depth2ray.yaml").read_text())
+  cfg["env"]["num_envs"] = 4
+  cfg["env"]["terrain"]["num_variants"] = 4
+  cfg["env"]["task"].update(episode_length_s=1.0, timer_randomization_s=0.5)  # short evaluation episodes
+  cfg["env"]["depth"].update(width=32, height=20, crop=[1, 1, 0, 1], out_width=24, out_height=16, update_every=2)
+  cfg["model"].update(depth_height=16, depth_width=24, widths=[4, 8, 8, 16])
+  cfg["data"].update(num_samples=48, val_fraction=0.25)
+  cfg["train"].update(epochs=2, batch_size=8)
+  path = tmp_path / "d2r.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  mod = load_script()
+  common = ["--phase", "depth2ray", "--config", str(path), "--device", "cpu", "--run-root", str(tmp_path)]
+  res = mod.main(common + ["--name", "d2r"])
+  run_dir = Path(res["run_dir"])
+  assert res["train_samples"] == 36 and res["val_samples"] == 12 and res["data_actions"] == "smooth random actions"
+  assert len(res["val_ray_error"]["mae_m_per_ray"]) == 11 and math.isfinite(res["val_ray_error"]["mae_m"])
+  assert len(res["history"]) == 2
+  saved = json.loads((run_dir / "depth2ray_eval.json").read_text())
+  assert saved["val_ray_error"]["mae_m"] == pytest.approx(res["val_ray_error"]["mae_m"])
+  # a resumed run reuses the collected dataset and the trained weights
+  again = mod.main(common + ["--resume", str(run_dir), "--iterations", "1"])
+  assert again["train_samples"] == 36 and len(again["history"]) == 1
+
+  # the avoid policy from depth vs from privileged rays (a scripted stand-in policy: zeros)
+  policy = tmp_path / "avoid.pt"
+  torch.jit.script(torch.nn.Linear(57, 12)).save(str(policy))
+  ev = mod.main(common + ["--resume", str(run_dir), "--eval-only", "--eval-episodes", "4", "--avoid-policy", str(policy)])
+  assert ev["privileged_rays"]["episodes"] == 4 and ev["depth2ray_rays"]["episodes"] == 4
+  assert ev["success_rate_difference"] == pytest.approx(ev["depth2ray_rays"]["success_rate"][0]
+                                                        - ev["privileged_rays"]["success_rate"][0])
+  assert "depth - privileged" in (run_dir / "avoid_depth_eval.md").read_text()

@@ -1,0 +1,166 @@
+"""Navigation evaluation pieces by hand: policy time shares and switch counting on a hand-built
+trace, outcomes, the summary (completion time, Wilson interval), the episode schedule, the
+deterministic-config check, method names, tables, the APNG writer and the bar chart."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from parkoursafe.envs.parkour import DomainRandConfig, ParkourEnvConfig
+from parkoursafe.eval.config import CheckpointsConfig, EvalConfig, all_grid_cells, check_deterministic, load_eval_config
+from parkoursafe.eval.episodes import PolicyUsageTracker, outcome_of, summarize
+from parkoursafe.eval.methods import selector_checkpoint
+from parkoursafe.eval.navigation import episode_schedule
+from parkoursafe.eval.plots import bar_chart_ci
+from parkoursafe.eval.video import apng_frame_count, write_apng
+from parkoursafe.sensors.viz import read_png
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_usage_tracker_on_a_hand_built_trace():
+  # world 0: parkour, parkour, avoid, avoid, parkour -> ends after step 5: 2 switches, 3/5 in parkour
+  # world 1: avoid x3 -> ends after step 3 (0 switches, all avoid); then parkour, avoid (episode still running)
+  trace = [(0, 1), (0, 1), (1, 1), (1, 0), (0, 1)]
+  done_at = {2: [False, True], 4: [True, False]}  # step index -> which worlds ended in that step
+  tr = PolicyUsageTracker(2, "cpu")
+  ended = []
+  for t, active in enumerate(trace):
+    tr.record(torch.tensor(active))
+    if t in done_at:
+      done = torch.tensor(done_at[t])
+      got = tr.take(done)
+      ended += [(w, got["parkour_share"][w].item(), got["avoid_share"][w].item(), got["switches"][w].item(),
+                 got["policy_steps"][w].item()) for w in range(2) if done[w]]
+  assert ended[0] == (1, 0.0, 1.0, 0, 3)
+  assert ended[1][0] == 0 and ended[1][1:3] == pytest.approx((0.6, 0.4)) and ended[1][3:] == (2, 5)
+  # world 1's second episode so far: parkour then avoid = one switch (its first decision is not a switch)
+  assert tr.switches.tolist()[1] == 1 and tr.steps[1].tolist() == [1, 1]
+  assert tr.prev.tolist() == [-1, 1]  # world 0 was cleared by its episode end
+
+
+def test_outcomes_and_summary_by_hand():
+  success = np.array([True, False, True, True, False])
+  fell = np.array([False, True, False, False, False])
+  stalled = np.array([False, False, False, False, True])
+  out = outcome_of(success, fell, stalled)
+  assert out.tolist() == ["success", "fall", "success", "success", "stall"]
+  ep = {"success": success, "outcome": out, "episode_time": np.array([10.0, 3.0, 12.0, 14.0, 20.0]),
+        "collided": np.array([0, 1, 0, 1, 0]), "cost": np.array([0.0, 5.0, 0.0, 2.0, 1.0]),
+        "parkour_share": np.array([1.0, 1.0, 0.5, 0.0, 0.5]), "avoid_share": np.array([0.0, 0.0, 0.5, 1.0, 0.5]),
+        "switches": np.array([0, 0, 1, 0, 3])}
+  s = summarize(ep)
+  assert s["episodes"] == 5 and s["successes"] == 3
+  assert s["completion_time_s"][0] == pytest.approx(12.0)  # (10 + 12 + 14) / 3: successful episodes only
+  lo, hi = s["completion_time_s"][1:]
+  assert 10.0 <= lo <= 12.0 <= hi <= 14.0
+  # Wilson 95 % of 3/5 by hand: centre (0.6 + z^2/10) / (1 + z^2/5), half z sqrt(0.24/5 + z^2/100) / (1 + z^2/5)
+  z = 1.959963984540054
+  centre, half = (0.6 + z * z / 10) / (1 + z * z / 5), z * np.sqrt(0.24 / 5 + z * z / 100) / (1 + z * z / 5)
+  assert s["success_rate"] == pytest.approx((0.6, centre - half, centre + half))
+  assert s["success_rate"][1:] == pytest.approx((0.2307, 0.8824), abs=1e-3)
+  assert s["collision_rate"][0] == pytest.approx(0.4) and s["episode_cost"][0] == pytest.approx(1.6)
+  assert s["parkour_share"][0] == pytest.approx(0.6) and s["switches"][0] == pytest.approx(0.8)
+  assert s["fall_rate"][0] == pytest.approx(0.2) and s["stall_rate"][0] == pytest.approx(0.2)
+  assert s["timeout_rate"][0] == 0.0
+
+
+def test_schedule_is_seeded_and_independent_of_the_world_count():
+  a = episode_schedule(7, 50, num_envs=2, quota=3)  # episodes e = k * N + w
+  b = episode_schedule(7, 50, num_envs=3, quota=2)
+  flat = lambda s: s.T.reshape(-1)  # noqa: E731  (e order)
+  assert np.array_equal(flat(a), flat(b)) and a.shape == (2, 3) and b.shape == (3, 2)
+  assert np.array_equal(a, episode_schedule(7, 50, 2, 3)) and not np.array_equal(a, episode_schedule(8, 50, 2, 3))
+  assert a.min() >= 0 and a.max() < 50
+
+
+def test_shipped_eval_config_is_deterministic_and_randomness_is_refused():
+  cfg = load_eval_config(ROOT / "configs" / "eval" / "default.yaml")
+  check_deterministic(cfg.env)
+  with pytest.raises(ValueError, match="domain_rand.added_mass"):
+    check_deterministic(ParkourEnvConfig())  # the training defaults randomise everything
+  env = dataclasses.replace(cfg.env, domain_rand=dataclasses.replace(cfg.env.domain_rand, push_interval_s=8.0))
+  with pytest.raises(ValueError, match="push_interval_s"):
+    check_deterministic(env)
+  assert isinstance(cfg.env.domain_rand, DomainRandConfig)
+
+
+def test_method_names_and_checkpoint_paths():
+  cells = all_grid_cells()
+  assert len(cells) == 18 and cells[0] == "selector/mlp_n50_depth_latent" and "selector/lstm_n10_ray" in cells
+  ck = CheckpointsConfig(selector="a/best", selector_grid="sel/{model}_n{n}_{input}")
+  assert selector_checkpoint("selector", ck) == "a/best"
+  assert selector_checkpoint("selector/lstm_n20_depth_image", ck) == "sel/lstm_n20_depth_image"
+  spec = importlib.util.spec_from_file_location("evaluate_script", ROOT / "scripts" / "evaluate.py")
+  mod = importlib.util.module_from_spec(spec)
+  sys.modules["evaluate_script"] = mod
+  spec.loader.exec_module(mod)
+  methods, grid = mod.method_list("table1,oracle,selector/mlp_n10_ray", EvalConfig())
+  assert methods == ["selector", "parkour_only", "avoid_only", "oracle"] and grid == ["selector/mlp_n10_ray"]
+  assert mod.method_list("table2", EvalConfig())[1] == cells
+
+
+def test_tables_show_unavailable_methods_and_the_paper(tmp_path):
+  from parkoursafe.eval.navigation import SuiteResult
+  from parkoursafe.eval.config import SuiteConfig
+  from parkoursafe.eval.report import table1_markdown, table2_markdown
+  from parkoursafe.terrain.bank import TerrainBank
+  from parkoursafe.terrain.config import TerrainBankConfig
+
+  n = 4
+  ep = {"slot": np.zeros(n, int), "world": np.arange(n), "terrain": np.arange(n), "level": np.zeros(n, int),
+        "success": np.array([1, 1, 0, 1]), "outcome": np.array(["success", "success", "fall", "success"], dtype=object),
+        "episode_time": np.array([8.0, 9.0, 2.0, 10.0]), "collided": np.zeros(n), "cost": np.zeros(n),
+        "parkour_share": np.ones(n), "avoid_share": np.zeros(n), "switches": np.zeros(n, int)}
+  bank = TerrainBank(TerrainBankConfig(kinds=("obstacle_track",), num_levels=1, num_variants=4))
+  r = SuiteResult(SuiteConfig(), n, 1, {"parkour_only": ep}, {"avoid_only": "no avoid policy checkpoint at x"}, {}, {},
+                  bank, {"parkour_only": 1.0})
+  t1 = table1_markdown([r], ["parkour_only", "avoid_only"])
+  assert "| Parkour Policy Only | 75.0 % [" in t1 and "| 9 [" in t1 and "| 78 % | 87.8 |" in t1
+  assert "| Avoid Policy Only | not available: no avoid policy checkpoint at x |" in t1 and "| 91 % | 105.6 |" in t1
+  r.unavailable = {c: f"no selector predictor checkpoint at sel/{c.split('/')[1]}" for c in all_grid_cells()}
+  t2 = table2_markdown(r, "paper_tracks")
+  assert "| LSTM | 50 | not available (paper 95 %, 80.5) |" in t2
+  assert "no selector predictor checkpoint at sel/<cell>" in t2 and t2.count("<cell>") == 2  # grouped: one reason
+
+
+def first_frame_of_sub_filtered_png(path) -> np.ndarray:
+  """Decodes the IDAT (first frame) of an RGB PNG whose rows all use filter 1 (Sub), independently of
+  the writer: every byte is the sum mod 256 of itself and the byte one pixel to its left."""
+  import struct
+  import zlib
+
+  data, pos, idat = Path(path).read_bytes(), 8, b""
+  while pos < len(data):
+    (n,) = struct.unpack(">I", data[pos:pos + 4])
+    kind, body = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + n]
+    if kind == b"IHDR":
+      w, h = struct.unpack(">II", body[:8])
+    elif kind == b"IDAT":
+      idat += body
+    pos += 12 + n
+  raw = np.frombuffer(zlib.decompress(idat), dtype=np.uint8).reshape(h, 1 + 3 * w)
+  assert (raw[:, 0] == 1).all()
+  return (np.cumsum(raw[:, 1:].reshape(h, w, 3).astype(np.int64), axis=1) % 256).astype(np.uint8)
+
+
+def test_apng_and_bar_chart(tmp_path):
+  frames = [np.full((6, 5, 3), v, dtype=np.uint8) for v in (0, 100, 200)]
+  frames[0][2, 3], frames[0][4, 0] = (1, 2, 250), (255, 7, 0)  # differences that wrap around mod 256
+  p = write_apng(tmp_path / "v.png", frames, fps=10)
+  assert apng_frame_count(p) == 3 and np.array_equal(first_frame_of_sub_filtered_png(p), frames[0])  # viewers show it
+  with pytest.raises(ValueError):
+    write_apng(tmp_path / "bad.png", [frames[0], np.zeros((2, 2, 3), np.uint8)], fps=10)
+  nan = float("nan")
+  q = bar_chart_ci([("success rate (%)", [("a", 50.0, 40.0, 60.0), ("b", nan, nan, nan)]),
+                    ("time (s)", [("a", 9.0, 8.0, 10.0), ("b", 12.0, 11.0, 13.0)])], tmp_path / "bars.png")
+  img = read_png(q)
+  assert img.shape == (2 * (28 + 2 * 18 + 8), 720, 3)
+  assert (img == (70, 130, 200)).all(axis=-1).any()  # bars drawn

@@ -1,0 +1,116 @@
+"""scripts/evaluate.py end to end on CPU with real components: an untrained parkour teacher export
+(built here), the shipped avoid export, an untrained MLP selector predictor on 2-D rays (saved with
+the selector's own writer), the oracle and reach-avoid switches; 2 worlds, 1 short episode each,
+both suites. Every output file is written, every method meets the same tracks, and a method without
+a checkpoint is reported as not available."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+from tensordict import TensorDict
+
+ROOT = Path(__file__).resolve().parents[1]
+AVOID = ROOT / "assets" / "policies" / "avoid_cpu64_untrained" / "policy.pt"
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+  n = torch.get_num_threads()
+  torch.set_num_threads(1)
+  yield
+  torch.set_num_threads(n)
+
+
+def teacher_export(path: Path) -> Path:
+  from parkoursafe.rl.roa import ROAActor
+
+  torch.manual_seed(0)
+  obs = TensorDict({"proprio": torch.zeros(1, 53), "scan": torch.zeros(1, 132), "priv": torch.zeros(1, 29),
+                    "history": torch.zeros(1, 530)}, batch_size=[1])
+  actor = ROAActor(obs, {"actor": ["proprio", "scan", "priv", "history"]}, "actor", 12, hidden_dims=(32, 32),
+                   scan_encoder_dims=(16, 8), distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0})
+  torch.jit.script(actor.as_jit()).save(str(path))
+  return path
+
+
+def ray_selector(folder: Path) -> Path:
+  from parkoursafe.selector.config import Cell
+  from parkoursafe.selector.predictors import PredictorConfig, make_predictor
+  from parkoursafe.selector.train import save_predictor
+
+  torch.manual_seed(0)
+  cell, pcfg = Cell("mlp", 10, "ray"), PredictorConfig()
+  folder.mkdir(parents=True)
+  save_predictor(folder / "predictor.pt", make_predictor("mlp", 10, 11, pcfg), cell, pcfg, theta=0.0, metrics={})
+  return folder
+
+
+def load_script():
+  spec = importlib.util.spec_from_file_location("evaluate_script", ROOT / "scripts" / "evaluate.py")
+  mod = importlib.util.module_from_spec(spec)
+  sys.modules["evaluate_script"] = mod
+  spec.loader.exec_module(mod)
+  return mod
+
+
+def test_cpu_smoke_evaluation_writes_every_output(tmp_path):
+  cfg = yaml.safe_load((ROOT / "configs" / "eval" / "default.yaml").read_text())
+  cfg["checkpoints"].update(parkour=str(teacher_export(tmp_path / "teacher.pt")), avoid=str(AVOID),
+                            selector=str(tmp_path / "missing_selector"),
+                            selector_grid=str(tmp_path / "sel" / "{model}_n{n}_{input}"))
+  ray_selector(tmp_path / "sel" / "mlp_n10_ray")
+  cfg["env"]["task"].update(episode_length_s=0.6, stall_terminate_s=0.3)  # ~30 steps per episode
+  cfg["videos"].update(worlds=2, frame_every=5, methods=["parkour_only", "avoid_only", "selector/mlp_n10_ray"])
+  path = tmp_path / "eval.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  out = tmp_path / "out"
+  res = load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "2", "--out", str(out),
+                            "--methods", "table1,baselines,selector/mlp_n10_ray,selector/lstm_n50_ray"])
+  assert res["device"] == "cpu" and res["episodes"] == 2
+  for name in ("table1.md", "table2.md", "episodes.csv", "evaluation.json", "success_time.png"):
+    assert (out / name).stat().st_size > 0, name
+
+  # every method that has its checkpoints ran on both suites, on the same tracks
+  rows = list(csv.DictReader(open(out / "episodes.csv")))
+  ran = {"parkour_only", "avoid_only", "oracle", "reach_avoid"}
+  for suite in ("paper_tracks", "mixed"):
+    tracks = {}
+    for m in ran | ({"selector/mlp_n10_ray"} if suite == "paper_tracks" else set()):
+      mine = sorted((int(r["episode"]), int(r["terrain"])) for r in rows if r["suite"] == suite and r["method"] == m)
+      assert len(mine) == 2, (suite, m)
+      tracks[m] = mine
+    assert len({tuple(v) for v in tracks.values()}) == 1, f"methods met different tracks on {suite}: {tracks}"
+  assert {r["outcome"] for r in rows} <= {"success", "fall", "stall", "timeout"}
+  avoid = [r for r in rows if r["method"] == "avoid_only"]
+  assert all(float(r["avoid_share"]) == 1.0 and int(r["switches"]) == 0 for r in avoid)
+
+  rec = json.loads((out / "evaluation.json").read_text())
+  s = rec["suites"]["paper_tracks"]
+  assert s["num_envs"] == 2 and s["episodes_per_world"] == 1 and s["seed"] == 1001
+  assert s["methods"]["avoid_only"]["summary"]["episodes"] == 2
+  assert s["checkpoints"]["avoid"]["sha256"] == rec["suites"]["mixed"]["checkpoints"]["avoid"]["sha256"]
+  assert len(s["checkpoints"]["parkour"]["sha256"]) == 64 and "selector/mlp_n10_ray" in s["checkpoints"]
+  assert "no selector predictor checkpoint" in s["not_available"]["selector"]
+  assert "selector/lstm_n50_ray" in s["not_available"] and "mlp_n10_ray" not in json.dumps(s["not_available"])
+  assert rec["device"]["device"] == "cpu" and rec["device"]["card"] is None and rec["config"]["env"]["task"]
+  assert set(rec["suites"]["mixed"]["methods"]["oracle"]["by_level"]) <= {str(i) for i in range(6)}
+
+  t1, t2 = (out / "table1.md").read_text(), (out / "table2.md").read_text()
+  assert "| Ours (selector) | not available: no selector predictor checkpoint" in t1 and "| 78 % | 87.8 |" in t1
+  assert "| Parkour Policy Only | " in t1 and "## Suite `mixed`" in t1
+  assert "| MLP | 10 | not available (paper 80 %, 85.7) | " in t2 and "(paper 75 %, 89.0)" in t2
+
+  from parkoursafe.eval.video import apng_frame_count
+
+  videos = rec["videos"]
+  assert videos and all((out / v["path"]).is_file() and apng_frame_count(out / v["path"]) == v["frames"] >= 2
+                        for v in videos)
+  assert {v["method"] for v in videos} >= {"parkour_only", "avoid_only"} and rec["video_renderer"]

@@ -1,0 +1,244 @@
+"""The selector on a real ParkourEnv (Warp CPU, 4 worlds, depth camera + ray fan) with real policies: the
+depth student (random weights, saved in its checkpoint format), the avoid TorchScript export from assets/,
+a real Depth2Ray and predictors. Checks that a switch hands control over within one policy step while both
+policies keep stepping, that the history takes only distinct frames, the oracle's feasibility, and
+collect -> train one cell -> theta end to end through scripts/train_selector.py (every output file)."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from parkoursafe.config import to_dict
+from parkoursafe.envs.curriculum import CurriculumConfig
+from parkoursafe.envs.nav import NavTaskConfig
+from parkoursafe.envs.parkour import ParkourEnv, ParkourEnvConfig, ParkourObsConfig
+from parkoursafe.rl.depth2ray import Depth2Ray, Depth2RayConfig, save_depth2ray
+from parkoursafe.rl.policies import AvoidPolicy
+from parkoursafe.rl.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, ParkourPolicy, StudentActor,
+                                    StudentConfig)
+from parkoursafe.selector.collector import load_dataset
+from parkoursafe.selector.features import FeatureExtractor, RefreshClock
+from parkoursafe.selector.predictors import make_predictor
+from parkoursafe.selector.runtime import OracleSelector, PolicySelector
+from parkoursafe.selector.train import load_predictor
+from parkoursafe.terrain.config import ObstacleTrackConfig, TerrainBankConfig, TerrainConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+AVOID = ROOT / "assets" / "policies" / "avoid_cpu64_untrained" / "policy.pt"
+N = 4
+STUDENT = dict(conv_channels=(4, 8, 8), latent_dim=8, gru_hidden=16, mlp_dims=(32,))
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+  n = torch.get_num_threads()
+  torch.set_num_threads(1)
+  yield
+  torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def env():
+  terrain = TerrainBankConfig(kinds=("obstacle_track",), num_levels=2, num_variants=2, seed=1,
+                              terrain=TerrainConfig(max_boxes=2, obstacle_track=ObstacleTrackConfig(
+                                height=(0.2, 1.0), height_mode="difficulty")))
+  task = NavTaskConfig(episode_length_s=20.0, timer_randomization_s=0.0, max_roll=1.5, max_pitch=1.5,
+                       terminate_on_trunk_contact=False)
+  cfg = ParkourEnvConfig(num_envs=N, terrain=terrain, task=task, curriculum=CurriculumConfig(enabled=False),
+                         obs=ParkourObsConfig(use_depth=True, use_rays=True))
+  return ParkourEnv(cfg, device="cpu")
+
+
+@pytest.fixture(scope="module")
+def policy_files(tmp_path_factory):
+  folder = tmp_path_factory.mktemp("policies")
+  torch.manual_seed(0)
+  scfg = StudentConfig(**STUDENT)
+  student = folder / "student.pt"
+  torch.save({"format": STUDENT_CHECKPOINT_FORMAT, "format_version": STUDENT_CHECKPOINT_VERSION,
+              "student_cfg": to_dict(scfg), "student_state_dict": StudentActor(scfg).state_dict()}, student)
+  d2r = folder / "depth2ray.pt"
+  save_depth2ray(Depth2Ray(Depth2RayConfig(widths=(4, 4, 8, 8))).eval(), d2r)
+  return {"student": student, "depth2ray": d2r}
+
+
+def make_selector(env, policy_files, theta=0.0, n=3):
+  parkour = ParkourPolicy.student(policy_files["student"])
+  avoid = AvoidPolicy(AVOID)
+  torch.manual_seed(1)
+  predictor = make_predictor("lstm", n, 11)
+  return PolicySelector(parkour, avoid, predictor, theta, FeatureExtractor("ray"), RefreshClock(env))
+
+
+def test_switch_hands_control_over_within_one_step(env, policy_files):
+  sel = make_selector(env, policy_files, theta=-math.inf)
+  parkour, avoid = sel.parkour, sel.avoid
+  obs = env.reset()
+  sel.reset(torch.ones(N, dtype=torch.bool))
+  with torch.no_grad():
+    h0 = torch.zeros(N, parkour.actor.cfg.gru_hidden)
+    expected_parkour = parkour.actor(obs["depth"], obs["proprio"], h0)[0]
+  a = sel.act(obs)
+  assert torch.equal(a, expected_parkour) and sel.active.tolist() == [0] * N
+  obs, *_ = env.step(a)
+  # theta jumps above every prediction: the very next action is the avoid policy's, in every world, while the
+  # parkour student still steps (its GRU state advances from the one it had)
+  sel.theta = math.inf
+  h1 = parkour._hidden.clone()
+  with torch.no_grad():
+    expected_hidden = parkour.actor(obs["depth"], obs["proprio"], h1)[2]
+  a = sel.act(obs)
+  assert torch.equal(a, avoid.act(obs)) and sel.active.tolist() == [1] * N
+  assert torch.allclose(parkour._hidden, expected_hidden) and not torch.equal(parkour._hidden, h1)
+  obs, *_ = env.step(a)
+  # a theta between the worlds' predictions splits them per world, by Eq. 18
+  sel.theta = math.inf
+  sel.act(obs)
+  r = sel.r_hat.clone()
+  assert r.shape == (N,)
+  sel.theta = float(r.median())
+  obs_before = obs
+  h2 = parkour._hidden.clone()
+  a = sel.act(obs_before)  # same observation, same window content: r_hat unchanged
+  with torch.no_grad():
+    p = parkour.actor(obs_before["depth"], obs_before["proprio"], h2)[0]
+  use = r > sel.theta
+  assert torch.allclose(sel.r_hat, r)
+  assert sel.active.tolist() == [0 if u else 1 for u in use.tolist()]
+  assert torch.equal(a, torch.where(use[:, None], p, avoid.act(obs_before)))
+
+
+def test_history_holds_distinct_frames_only(env, policy_files):
+  sel = make_selector(env, policy_files, theta=0.0, n=3)
+  obs = env.reset()
+  sel.reset(torch.ones(N, dtype=torch.bool))
+  every = env.depth_camera.cfg.update_every
+  new_frame, rays, any_reset = [], [], []
+  for step in range(2 * every + 2):
+    # this observation has a new depth frame if it is the reset one or the camera refreshed in the step that
+    # produced it (DepthCamera.update refreshes when its counter, before the increment, is a multiple of k)
+    new_frame.append(step == 0 or (env.depth_camera.steps - 1) % every == 0)
+    rays.append(obs["rays"].clone())
+    obs, _, d, _ = env.step(sel.act(obs))
+    sel.reset(d)
+    any_reset.append(bool(d.any()))
+  sel.act(obs)  # the last observation enters too (if it carries a new frame)
+  new_frame.append((env.depth_camera.steps - 1) % every == 0)
+  rays.append(obs["rays"].clone())
+  assert not any(any_reset), "no world may reset here (20 s episodes)"
+  newest = [s for s, new in enumerate(new_frame) if new][-3:]
+  assert len(newest) == 3 and newest[-1] - newest[-2] == every
+  assert not torch.equal(rays[newest[-1] - 1], rays[newest[-1]]), "the rays must move for this test to mean anything"
+  w = sel.window.ordered()
+  for k, s in enumerate(newest):  # the window: the last 3 distinct frames, oldest first, nothing in between
+    assert torch.equal(w[:, k], rays[s]), f"window slot {k} is not the frame of observation {s}"
+
+
+def test_oracle_knows_the_next_obstacle(env, policy_files):
+  env.reset()
+  parkour = ParkourPolicy.student(policy_files["student"])
+  oracle = OracleSelector(env, parkour, AvoidPolicy(AVOID), climbable_height=0.45)
+  terrain = env.sim.world_terrain.numpy()
+  bank = env.bank
+  height = (bank.pos[terrain, :, 2] + bank.half[terrain, :, 2])[:, 0]  # one upright box per track
+  assert set(np.round(height, 3)) <= {0.2, 1.0}
+  assert oracle.next_obstacle_feasible().tolist() == (height <= 0.45).tolist()
+  # behind the box there is no obstacle ahead: parkour everywhere
+  saved = env.base_pos[:, 0].clone()
+  env.base_pos[:, 0] = 7.9
+  try:
+    assert oracle.next_obstacle_feasible().tolist() == [True] * N
+  finally:
+    env.base_pos[:, 0] = saved
+
+
+# ----------------------------------------------------------------------------- end to end through the script
+def load_script():
+  spec = importlib.util.spec_from_file_location("train_selector", ROOT / "scripts" / "train_selector.py")
+  mod = importlib.util.module_from_spec(spec)
+  sys.modules["train_selector"] = mod
+  spec.loader.exec_module(mod)
+  return mod
+
+
+def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
+  cfg = yaml.safe_load((ROOT / "configs" / "train_selector.yaml").read_text())
+  c = cfg["collect"]
+  c.update(parkour_policy=str(policy_files["student"]), depth2ray=str(policy_files["depth2ray"]), steps=120,
+           chunk_steps=32, val_fraction=0.5)
+  e = c["env"]
+  e["num_envs"] = N
+  e["terrain"].update(num_levels=2, num_variants=2)
+  e["terrain"]["terrain"]["max_boxes"] = 2
+  e["task"]["episode_length_s"] = 0.8  # 40 steps: several episodes per world, resets inside chunks
+  cfg["samples"]["horizon"] = 10
+  cfg["train"].update(epochs=2, batch_size=16, max_samples_per_epoch=0)
+  path = tmp_path / "selector_small.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  mod = load_script()
+  common = ["--config", str(path), "--device", "cpu", "--run-root", str(tmp_path / "runs")]
+  out = mod.main(common + ["--name", "e2e", "--collect", "--cell", "model=lstm,n=3,input=depth_latent"])
+  run = Path(out["run_dir"])
+  ds = Path(out["dataset"])
+  meta = json.loads((ds / "metadata.json").read_text())
+  assert meta["counts"]["worlds"] == N and meta["counts"]["steps"] == N * 120
+  assert meta["policies"]["parkour_policy"]["sha256"] and meta["policies"]["depth2ray"]["sha256"]
+  assert set(meta["normalization"]) == {"depth_latent", "ray", "depth_image"}
+  assert meta["feature_dims"] == {"depth_latent": 8, "ray": 11, "depth_image": 11}
+  data = load_dataset(ds)
+  assert len(data.ep_length) >= 2 * N and data.ep_length.sum() == N * 120 and data.ep_val.any() and (~data.ep_val).any()
+  # distinct frames: about one per update_every steps, plus each episode's first observation
+  every = e["depth"]["update_every"] if "depth" in e else 5
+  assert len(data.frame_t) <= N * 120 // every + N + len(data.ep_length)
+  assert np.all(np.diff(data.frame_t)[np.diff(data.frame_ep) == 0] >= 1)
+  r = out["results"][0]
+  assert r["status"] == "done" and r["epochs"] == 2 and math.isfinite(r["val_mse"]) and math.isfinite(r["theta"])
+  cell = run / "cells" / "lstm_n3_depth_latent"
+  for f in ("checkpoint.pt", "predictor.pt", "result.json"):
+    assert (cell / f).is_file(), f
+  for f in ("results.json", "results.md", "run.json", "config.yaml", "config_resolved.json"):
+    assert (run / f).is_file(), f
+  assert list((run / "tensorboard").glob("events.out.tfevents.*"))
+  assert "lstm | 3 | depth_latent | done" in (run / "results.md").read_text()
+  # resume the run with another cell on the same dataset (no recollection), then drive the env with it
+  out2 = mod.main(common + ["--resume", str(run), "--cell", "model=mlp,n=3,input=depth_image"])
+  assert out2["dataset"] == str(ds) and out2["results"][0]["status"] == "done"
+  table = (run / "results.md").read_text()
+  assert "lstm | 3 | depth_latent | done" in table and "mlp | 3 | depth_image | done" in table
+  predictor, theta, record = load_predictor(run / "cells" / "mlp_n3_depth_image" / "predictor.pt")
+  assert record["input"] == "depth_image" and theta == pytest.approx(out2["results"][0]["theta"])
+  # a cell stopped after one epoch and resumed to two equals a straight two-epoch cell, bit for bit (CPU)
+  from parkoursafe.config import load
+  from parkoursafe.selector.config import Cell, TrainSelectorConfig
+  from parkoursafe.selector.train import train_cell
+
+  tcfg = load(TrainSelectorConfig, path)
+  one = dataclasses.replace(tcfg, train=dataclasses.replace(tcfg.train, epochs=1))
+  cell = Cell("mlp", 2, "ray")
+  train_cell(cell, data, one, tmp_path / "chained", log=lambda s: None)
+  chained = train_cell(cell, data, tcfg, tmp_path / "chained", log=lambda s: None)
+  straight = train_cell(cell, data, tcfg, tmp_path / "straight", log=lambda s: None)
+  assert chained["epochs"] == straight["epochs"] == 2 and chained["val_mse"] == straight["val_mse"]
+  a, b = (torch.load(tmp_path / d / "predictor.pt", weights_only=True)["state_dict"] for d in ("chained", "straight"))
+  assert all(torch.equal(a[k], b[k]) for k in a)
+
+  from parkoursafe.rl.depth2ray import load_depth2ray
+
+  parkour = ParkourPolicy.student(policy_files["student"])
+  sel = PolicySelector.from_file(run / "cells" / "mlp_n3_depth_image" / "predictor.pt", parkour, AvoidPolicy(AVOID),
+                                 env, depth2ray=load_depth2ray(policy_files["depth2ray"]))
+  assert sel.theta == theta and sel.name == "selector_mlp_n3_depth_image"
+  obs = env.reset()
+  sel.reset(torch.ones(N, dtype=torch.bool))
+  a = sel.act(obs)
+  assert a.shape == (N, 12) and sel.active.shape == (N,) and torch.isfinite(sel.r_hat).all()
