@@ -4,6 +4,6 @@
 # usage: bash scripts/device/lease_a.sh MINUTES
 set -u
 source scripts/device/env.sh
-timeout 170 python benchmarks/sensors_throughput.py --device cuda --worlds 4096 --out "$OUT/sensors_throughput_gpu.json" > "$OUT/sensors.log" 2>&1
+timeout "${BENCH_S:-150}" python benchmarks/sensors_throughput.py --device cuda --worlds 4096 ${BENCH_EXTRA:-} --out "$OUT/sensors_throughput_gpu.json" > "$OUT/sensors.log" 2>&1
 echo "sensors rc=$?"; grep -v "^Module" "$OUT/sensors.log" | tail -20
 bash scripts/device/train.sh "$1" avoid:configs/train_avoid.yaml:avoid_v1 teacher:configs/train_parkour_teacher.yaml:teacher_v1
