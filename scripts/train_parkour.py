@@ -10,10 +10,12 @@ Depth2Ray (Sec. III-D): depth -> 2-D ray fan for the avoid policy (`--phase dept
 Writes into the run folder: TensorBoard logs, atomic checkpoints model_<k>.pt, the config as
 given and as resolved, and the exported actor (exported/policy.pt, TorchScript, history latent:
 the deployable teacher). A long training is a chain of short runs: `--resume RUN` continues
-exactly where RUN stopped. Under torchrun every rank simulates its own worlds; rank 0 logs and
-checkpoints. `--eval-episodes N` then rolls the exported policy out on fresh worlds without the
-curriculum (every kind and level equally likely) and writes eval.json / eval.md: waypoints
-reached, fall and success rates per terrain kind and level, with episode counts and 95 % CIs.
+exactly where RUN stopped. Under torchrun (every phase) every rank simulates its own worlds on its
+own device (cuda:LOCAL_RANK, or CPU over gloo with --device cpu), gradients are averaged over ranks;
+rank 0 alone logs, checkpoints, exports and evaluates. `--eval-episodes N` then rolls the exported
+policy out on fresh worlds without the curriculum (every kind and level equally likely) and writes
+eval.json / eval.md: waypoints reached, fall and success rates per terrain kind and level, with
+episode counts and 95 % CIs.
 
   python scripts/train_parkour.py --phase student --teacher TEACHER_RUN_OR_CKPT
       [--config configs/train_parkour_student.yaml] [same options as above]
@@ -150,14 +152,13 @@ def train_student(args) -> dict:
   from parkoursafe.rl.student import load_student_checkpoint
 
   cfg = override_num_envs(load(TrainParkourStudentConfig, args.config), args.num_envs)
-  if distributed_rank()[2] > 1:
-    raise ValueError("--phase student runs on one process (no torchrun)")
+  rank, _, world = distributed_rank()
   if not cfg.env.obs.use_depth:
     raise ValueError(f"{args.config}: env.obs.use_depth must be true for the depth student")
   yaw = (PROPRIO_SLICES["delta_yaw"].start, PROPRIO_SLICES["delta_next_yaw"].stop)
   if tuple(cfg.distill.student.yaw_slots) != yaw:
     raise ValueError(f"{args.config}: distill.student.yaw_slots must be {list(yaw)} (ParkourEnv's PROPRIO_LAYOUT)")
-  device = resolve_device(args.device)
+  device = resolve_device(rank_device(args.device))
   run_dir = run_folder(args)
   ckpt = _latest_checkpoint(run_dir) if args.resume else None
   teacher_path = args.teacher
@@ -168,20 +169,28 @@ def train_student(args) -> dict:
   if args.eval_only:
     if not args.resume:
       raise ValueError("--eval-only needs --resume RUN")
+    if rank != 0:
+      return {"rank": rank}
     return evaluate_student(run_dir, cfg, device, args.eval_episodes or 600, teacher_path)
-  snapshot_config(run_dir, args.config, cfg)
-  env = ParkourEnv(cfg.env, device=device)
+  if rank == 0:
+    snapshot_config(run_dir, args.config, cfg)
+  # under torchrun every rank simulates its own worlds (its own seed); rank 0 alone logs and checkpoints
+  env = ParkourEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
   teacher_actor, teacher_info = load_teacher(teacher_path, env.get_observations(), device)
   latent = cfg.distill.teacher_latent
   runner = DistillRunner(env, lambda obs: teacher_actor.act_inference(obs, latent=latent), cfg.distill,
-                         log_dir=str(run_dir), device=str(env.device), teacher_info=teacher_info)
+                         log_dir=str(run_dir) if rank == 0 else None, device=str(env.device),
+                         teacher_info=teacher_info)
   if ckpt is not None:
     runner.load(ckpt)
-    print(f"resumed from {ckpt} (iteration {runner.current_learning_iteration})", flush=True)
+    if rank == 0:
+      print(f"resumed from {ckpt} (iteration {runner.current_learning_iteration})", flush=True)
   total = args.iterations or cfg.iterations
   summary = runner.learn(max(0, total - runner.current_learning_iteration), max_minutes=args.max_minutes)
+  if rank != 0:
+    return {"rank": rank, "iterations_done": summary.iterations_done}
   result = {
-    "phase": "student", "run_dir": str(run_dir), "device": device, "teacher": teacher_info,
+    "phase": "student", "world_size": world, "run_dir": str(run_dir), "device": device, "teacher": teacher_info,
     "iterations_done": summary.iterations_done, "total_iterations": summary.total_iterations,
     "stopped_by_time_limit": summary.stopped_by_time_limit, "elapsed_s": round(summary.elapsed_s, 1),
     "checkpoint": str(summary.checkpoint), "exported": {k: str(v) for k, v in summary.exported.items()},
@@ -273,8 +282,9 @@ def train_depth2ray(args) -> dict:
   import torch
 
   from parkoursafe.rl.checkpoint import CheckpointError
-  from parkoursafe.rl.depth2ray import (Depth2Ray, collect_depth_rays, fit_depth2ray, ray_errors_m, save_depth2ray,
-                                        split_by_world)
+  from parkoursafe.rl import distributed
+  from parkoursafe.rl.depth2ray import (Depth2Ray, collect_depth_rays, fit_depth2ray, mean_rays_baseline_mae,
+                                        ray_errors_m, save_depth2ray, split_by_world)
 
   cfg = override_num_envs(load(TrainDepth2RayConfig, args.config), args.num_envs)
   if not cfg.env.obs.use_depth or cfg.env.obs.ray_source != "privileged":
@@ -283,24 +293,31 @@ def train_depth2ray(args) -> dict:
   if (m.depth_height, m.depth_width, m.num_rays) != (d.out_height, d.out_width, r.num_rays):
     raise ValueError(f"{args.config}: model takes {m.depth_height}x{m.depth_width} -> {m.num_rays} rays, the env gives "
                      f"{d.out_height}x{d.out_width} -> {r.num_rays}")
-  device = resolve_device(args.device)
+  rank, _, world = distributed_rank()
+  device = resolve_device(rank_device(args.device))
   run_dir = run_folder(args)
   if args.eval_only:
+    if rank != 0:
+      return {"rank": rank}
     return evaluate_avoid_from_depth(run_dir, cfg, device, args.eval_episodes or 200, args.avoid_policy)
-  snapshot_config(run_dir, args.config, cfg)
+  distributed.init(device)
+  if rank == 0:
+    snapshot_config(run_dir, args.config, cfg)
   torch.manual_seed(cfg.train.seed)
-  data_path = run_dir / "dataset.pt"
+  # under torchrun every rank collects its share of the samples on its own worlds and keeps its own file
+  data_path = run_dir / ("dataset.pt" if world == 1 else f"dataset_rank{rank}of{world}.pt")
+  log = print if rank == 0 else (lambda *a, **k: None)
   policy = torch.jit.load(args.avoid_policy, map_location=device) if args.avoid_policy else None
   if args.resume and data_path.is_file():
     try:
       data = torch.load(data_path, weights_only=True)
     except Exception as e:
       raise CheckpointError(f"could not read the Depth2Ray dataset {data_path} [{type(e).__name__}]") from e
-    print(f"reusing {len(data['rays'])} samples of {data_path}", flush=True)
+    log(f"reusing {len(data['rays'])} samples of {data_path}", flush=True)
   else:
-    env = AvoidEnv(cfg.env, device=device)
-    data = collect_depth_rays(env, cfg.data.num_samples, m.frames, policy=policy, seed=cfg.train.seed,
-                              action_scale=cfg.data.random_action_scale)
+    env = AvoidEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
+    data = collect_depth_rays(env, -(-cfg.data.num_samples // world), m.frames, policy=policy,
+                              seed=cfg.train.seed + 1000 * rank, action_scale=cfg.data.random_action_scale)
     data["actions"] = "avoid policy " + args.avoid_policy if policy is not None else "smooth random actions"
     data["num_envs"] = env.num_envs
     torch.save(data, data_path)
@@ -311,15 +328,18 @@ def train_depth2ray(args) -> dict:
     from parkoursafe.rl.depth2ray import load_depth2ray
 
     model.load_state_dict(load_depth2ray(run_dir / "depth2ray.pt", map_location=device).state_dict())
+  distributed.broadcast_module(model)
   fit = fit_depth2ray(model, (data["depth"][tr], data["rays"][tr]), (data["depth"][va], data["rays"][va]),
                       args.iterations or cfg.train.epochs, cfg.train.batch_size, cfg.train.learning_rate,
-                      device=device, seed=cfg.train.seed, max_minutes=args.max_minutes)
+                      device=device, seed=cfg.train.seed, max_minutes=args.max_minutes, log=log)
   errors = ray_errors_m(model, data["depth"][va], data["rays"][va], device=device)
-  # the trivial baseline: always predict the mean training rays (how much does depth help?)
-  mean_rays = data["rays"][tr].mean(0, keepdim=True)
-  base = (torch.exp2(mean_rays) - torch.exp2(data["rays"][va])).abs().mean(0)
-  result = {"phase": "depth2ray", "run_dir": str(run_dir), "device": device, "data_actions": data["actions"],
-            "train_samples": int(tr.sum()), "val_samples": int(va.sum()), "split": "by world",
+  base = mean_rays_baseline_mae(data["rays"][tr], data["rays"][va], device=device)
+  counts = distributed.all_reduce_sum(torch.tensor([int(tr.sum()), int(va.sum())], device=device)).tolist()
+  if rank != 0:
+    return {"rank": rank, "epochs": len(fit["history"])}
+  result = {"phase": "depth2ray", "world_size": world, "run_dir": str(run_dir), "device": device,
+            "data_actions": data["actions"],
+            "train_samples": counts[0], "val_samples": counts[1], "split": "by world",
             "val_ray_error": errors, "mean_rays_baseline_mae_m": float(base.mean()),
             "mean_rays_baseline_mae_m_per_ray": base.tolist(), **fit}
   save_depth2ray(model, run_dir / "depth2ray.pt", {"eval": errors})
@@ -381,7 +401,13 @@ def main(argv=None) -> dict:
   config, root = PHASE_DEFAULTS[args.phase]
   args.config = args.config or config
   args.run_root = args.run_root or root
-  return {"teacher": train_teacher, "student": train_student, "depth2ray": train_depth2ray}[args.phase](args)
+  try:
+    return {"teacher": train_teacher, "student": train_student, "depth2ray": train_depth2ray}[args.phase](args)
+  finally:
+    if distributed_rank()[2] > 1:  # torchrun: leave the process group cleanly
+      from parkoursafe.rl.distributed import shutdown
+
+      shutdown()
 
 
 if __name__ == "__main__":

@@ -9,6 +9,11 @@ config's ``cell``) or the whole grid (``--grid``: models x histories x inputs of
 Each cell writes RUN/cells/<name>/ (checkpoint.pt, predictor.pt with theta, result.json); the run writes
 results.json / results.md (validation MSE and theta per cell), TensorBoard logs and run.json. --resume RUN
 continues unfinished cells from their checkpoints; --max-minutes stops cleanly (finished cells are kept).
+
+Under ``torchrun --nproc-per-node=G`` (pass --name or --resume; --device cpu runs the ranks over gloo): the
+collection splits collect.env.num_envs worlds across the ranks (each on its own GPU, its own seeds, its own
+shards; rank 0 merges metadata.json), training averages the gradients of rank-sharded batches, and rank 0
+alone writes run.json, TensorBoard, the cells' files and results.json / results.md.
 """
 
 from __future__ import annotations
@@ -24,10 +29,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from parkoursafe.config import load  # noqa: E402
+from parkoursafe.rl import distributed  # noqa: E402
 from parkoursafe.selector.collector import collect_to_folder, load_dataset  # noqa: E402
 from parkoursafe.selector.config import TrainSelectorConfig, grid_cells, parse_cell  # noqa: E402
 from parkoursafe.selector.train import train_cell, write_results  # noqa: E402
-from parkoursafe.train_common import run_folder, snapshot_config  # noqa: E402
+from parkoursafe.train_common import distributed_rank, rank_device, run_folder, snapshot_config  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -75,18 +81,31 @@ def all_results(run_dir: Path) -> list[dict]:
 
 def main(argv=None) -> dict:
   args = parse_args(argv)
+  try:
+    return run(args)
+  finally:
+    distributed.shutdown()
+
+
+def run(args) -> dict:
   cfg = apply_overrides(load(TrainSelectorConfig, args.config), args)
+  rank, _, world = distributed_rank()
+  args.device = rank_device(args.device)  # torchrun: cuda:LOCAL_RANK per rank
+  distributed.init(torch_device(args.device))
+  say = print if rank == 0 else (lambda *a, **k: None)
   run_dir = run_folder(args)
-  run_dir.mkdir(parents=True, exist_ok=True)
-  snapshot_config(run_dir, args.config, cfg)
+  if rank == 0:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    snapshot_config(run_dir, args.config, cfg)
   t0 = time.monotonic()
   deadline = t0 + 60 * args.max_minutes if args.max_minutes else None
   record_path = run_dir / "run.json"
   record = json.loads(record_path.read_text()) if record_path.is_file() else {}
+  distributed.barrier()  # every rank has read run.json before rank 0 rewrites it
   dataset = Path(args.dataset or record.get("dataset") or cfg.dataset or run_dir / "dataset")
   if args.collect and not (args.resume and (dataset / "metadata.json").is_file()):
-    meta = collect_to_folder(cfg.collect, dataset, device=args.device, seed=cfg.seed)
-    print(f"dataset: {meta['counts']} -> {dataset}", flush=True)
+    meta = collect_to_folder(cfg.collect, dataset, device=args.device, seed=cfg.seed, log=say)
+    say(f"dataset: {meta['counts']} -> {dataset}", flush=True)
   data = load_dataset(dataset)
   # explicit --cell / --grid win; a bare --resume continues what the run was started with
   use_grid = args.grid or (args.cell is None and bool(record.get("grid")))
@@ -94,27 +113,30 @@ def main(argv=None) -> dict:
   cells = grid_cells(cfg.grid) if use_grid else [parse_cell(cell_text)]
   record.update(dataset=str(dataset), grid=use_grid, cell=None if use_grid else cell_text,
                 cells=[c.name for c in cells])
-  record_path.write_text(json.dumps(record, indent=2))
+  if rank == 0:
+    record_path.write_text(json.dumps(record, indent=2))
 
   from torch.utils.tensorboard import SummaryWriter
 
   device = torch_device(args.device)
-  writer = SummaryWriter(str(run_dir / "tensorboard"))
+  writer = SummaryWriter(str(run_dir / "tensorboard")) if rank == 0 else None
   meta = {"path": str(dataset), "episodes": data.meta["counts"]["episodes"],
           "val_episodes": data.meta["counts"]["val_episodes"], "horizon": cfg.samples.horizon,
           "policies": data.meta.get("policies")}
   results = []
   try:
     for i, cell in enumerate(cells):
-      print(f"cell {i + 1}/{len(cells)}: {cell.name}", flush=True)
+      say(f"cell {i + 1}/{len(cells)}: {cell.name}", flush=True)
       results.append(train_cell(cell, data, cfg, run_dir / "cells" / cell.name, device=device, deadline=deadline,
-                                writer=writer, log=lambda s: print(s, flush=True)))
-      write_results(all_results(run_dir), run_dir, meta)  # the table covers every cell of the run folder
+                                writer=writer, log=lambda s: say(s, flush=True)))
+      if rank == 0:
+        write_results(all_results(run_dir), run_dir, meta)  # the table covers every cell of the run folder
   finally:
-    writer.close()
+    if writer is not None:
+      writer.close()
   done = sum(r["status"] == "done" for r in results)
-  print(f"{done}/{len(cells)} cells done in {time.monotonic() - t0:.0f} s; table: {run_dir / 'results.md'}", flush=True)
-  return {"run_dir": str(run_dir), "dataset": str(dataset), "results": results}
+  say(f"{done}/{len(cells)} cells done in {time.monotonic() - t0:.0f} s; table: {run_dir / 'results.md'}", flush=True)
+  return {"run_dir": str(run_dir), "dataset": str(dataset), "results": results, "world_size": world, "rank": rank}
 
 
 if __name__ == "__main__":

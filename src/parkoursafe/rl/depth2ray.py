@@ -13,6 +13,11 @@ from depth, so the avoid policy can run on the depth camera instead of privilege
 * :func:`fit_depth2ray` -- MSE in the encoded space, Adam, train / validation split by world;
   :func:`ray_errors_m` -- per-ray and overall absolute error in metres.
 * :class:`DepthRays` -- the callable ``depth_to_rays(env)`` AvoidEnv takes for ``ray_source: depth``.
+
+Under ``torchrun`` (:mod:`parkoursafe.rl.distributed`) every rank holds its own samples: ``fit_depth2ray``
+averages the gradients and the BatchNorm statistics over ranks (every rank takes the same number of
+batches), and ``ray_errors_m`` / ``mean_rays_baseline_mae`` score all ranks' samples together; they are
+collectives then, called on every rank.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import torch
 import torch.nn as nn
 
 from parkoursafe.config import bounded, from_dict, to_dict
+from parkoursafe.rl import distributed
 from parkoursafe.rl.checkpoint import CheckpointError, CheckpointNotFoundError, atomic_save
 
 DEPTH2RAY_FORMAT = "parkoursafe.depth2ray"
@@ -217,9 +223,14 @@ def ray_errors_m(model: Depth2Ray, depth: torch.Tensor, rays: torch.Tensor, batc
     pred = model(x if model.cfg.frames > 1 else x[:, 0])
     abs_sum += (encoded_to_metres(pred) - encoded_to_metres(y)).abs().sum(0).double().cpu()
     se += float(((pred - y) ** 2).sum())
-  n = max(len(depth), 1)
+  samples = len(depth)
+  if distributed.is_distributed():  # one score over all ranks' samples
+    tot = distributed.all_reduce_sum(torch.cat([abs_sum, torch.tensor([se, float(samples)], dtype=torch.float64)])
+                                     .to(device))
+    abs_sum, se, samples = tot[:-2].cpu(), float(tot[-2]), int(tot[-1])
+  n = max(samples, 1)
   per_ray = (abs_sum / n).tolist()
-  return {"samples": len(depth), "mae_m_per_ray": per_ray, "mae_m": float(sum(per_ray) / len(per_ray)),
+  return {"samples": samples, "mae_m_per_ray": per_ray, "mae_m": float(sum(per_ray) / len(per_ray)),
           "mse_encoded": se / (n * rays.shape[1])}
 
 
@@ -238,7 +249,7 @@ def fit_depth2ray(model: Depth2Ray, train: tuple, val: tuple, epochs: int, batch
     model.train()
     perm = torch.randperm(len(xs), generator=gen)
     total, count = 0.0, 0
-    for i in range(0, len(xs), batch_size):
+    for i in range(0, distributed.all_reduce_min(len(xs), device), batch_size):  # the same batch count on every rank
       idx = perm[i:i + batch_size]
       if len(idx) < 2:  # BatchNorm needs two samples
         continue
@@ -246,8 +257,13 @@ def fit_depth2ray(model: Depth2Ray, train: tuple, val: tuple, epochs: int, batch
       loss = torch.mean((model(x if model.cfg.frames > 1 else x[:, 0]) - y) ** 2)
       opt.zero_grad(set_to_none=True)
       loss.backward()
+      distributed.average_gradients(model.parameters())
       opt.step()
       total, count = total + float(loss.detach()) * len(idx), count + len(idx)
+    if distributed.is_distributed():
+      distributed.average_buffers(model)  # BatchNorm statistics: one model on every rank
+      tc = distributed.all_reduce_sum(torch.tensor([total, float(count)], dtype=torch.float64, device=device))
+      total, count = float(tc[0]), int(tc[1])
     if count == 0 or not math.isfinite(total):
       raise FloatingPointError(f"Depth2Ray epoch {epoch}: non-finite or empty training loss")
     v = ray_errors_m(model, *val, device=device)
@@ -257,9 +273,23 @@ def fit_depth2ray(model: Depth2Ray, train: tuple, val: tuple, epochs: int, batch
         f"val ray error {v['mae_m']:.3f} m")
     if v["mse_encoded"] < best:
       best, best_state = v["mse_encoded"], copy.deepcopy(model.state_dict())
-    if max_minutes is not None and time.monotonic() - t0 > 60 * max_minutes:
+    if max_minutes is not None and distributed.rank0_flag(time.monotonic() - t0 > 60 * max_minutes, device):
       log(f"Time limit of {max_minutes:g} min: stopping after epoch {epoch}")
       break
   if best_state is not None:
     model.load_state_dict(best_state)
   return {"history": history, "best_val_mse_encoded": best}
+
+
+def mean_rays_baseline_mae(train_rays: torch.Tensor, val_rays: torch.Tensor, device="cpu") -> torch.Tensor:
+  """(R,) error in metres of the trivial baseline that always predicts the mean training rays (how much does
+  depth help?); under torchrun the mean and the error cover all ranks' samples."""
+  if not distributed.is_distributed():
+    mean_rays = train_rays.mean(0, keepdim=True)
+    return (torch.exp2(mean_rays) - torch.exp2(val_rays)).abs().mean(0)
+  count = lambda x: torch.tensor([float(len(x))], dtype=torch.float64)  # noqa: E731
+  tot = distributed.all_reduce_sum(torch.cat([train_rays.double().sum(0), count(train_rays)]).to(device)).cpu()
+  mean_rays = (tot[:-1] / tot[-1]).float()[None]
+  err = (torch.exp2(mean_rays) - torch.exp2(val_rays)).abs().double()
+  tot = distributed.all_reduce_sum(torch.cat([err.sum(0), count(val_rays)]).to(device)).cpu()
+  return (tot[:-1] / tot[-1]).float()

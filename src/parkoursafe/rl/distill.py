@@ -17,6 +17,14 @@ atomic checkpoints ``model_<k>.pt`` (format ``parkoursafe.depth_student``) with 
 GRU state, the env state and the RNG, so a resumed run equals an uninterrupted one bit for bit on
 CPU; TensorBoard scalars and a progress line; TorchScript exports of the student and of the depth
 encoder at the end.
+
+Under ``torchrun`` (see :mod:`parkoursafe.rl.distributed`) every rank steps its own env (its own seed) on
+its own device; the student's parameters are broadcast from rank 0 at the start and after a resume, and
+the gradients of every truncated-BPTT chunk are averaged over ranks before clipping and the Adam step, so
+the ranks keep identical students. Only the rank with a ``log_dir`` (rank 0) writes TensorBoard,
+checkpoints and exports; the statistics it logs are means over all ranks. A distributed resume restores
+the student, optimizer and iteration on every rank; the env, GRU state and RNG streams of a checkpoint are
+rank 0's alone, so every rank restarts its worlds from its own seed instead (as the teacher's runner does).
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ from pathlib import Path
 import torch
 
 from parkoursafe.config import bounded, choice, from_dict, to_dict
+from parkoursafe.rl import distributed
 from parkoursafe.rl.checkpoint import CheckpointError, atomic_save, capture_rng_state, restore_rng_state
 from parkoursafe.rl.runner import LearnSummary, NonFiniteError, seed_everything
 from parkoursafe.rl.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor, StudentConfig,
@@ -88,7 +97,9 @@ class DistillRunner:
     self.device = torch.device(device)
     self.log_dir = log_dir
     self.teacher_info = teacher_info or {}
-    seed_everything(cfg.seed)
+    self.rank, self.world_size = distributed.world()
+    distributed.init(self.device)
+    seed_everything(cfg.seed + self.rank)
     obs = env.get_observations()
     if "depth" not in obs.keys():
       raise ValueError("the student needs the env's depth frames: set env.obs.use_depth: true")
@@ -98,6 +109,7 @@ class DistillRunner:
       raise ValueError(f"student config takes depth {(s.depth_height, s.depth_width)} and proprio {s.proprio_dim}, "
                        f"the env gives depth {(h, w)} and proprio {obs['proprio'].shape[-1]}")
     self.actor = StudentActor(s).to(self.device)
+    distributed.broadcast_module(self.actor)
     self.optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
     self.hidden = self.actor.initial_hidden(env.num_envs, self.device)
     self.current_learning_iteration = 0
@@ -137,12 +149,17 @@ class DistillRunner:
       if in_chunk == chunk or t == steps - 1:
         self.optimizer.zero_grad(set_to_none=True)
         (loss / in_chunk).backward()
+        distributed.average_gradients(actor.parameters())
         if cfg.max_grad_norm > 0:
           torch.nn.utils.clip_grad_norm_(actor.parameters(), cfg.max_grad_norm)
         self.optimizer.step()
         self.hidden = self.hidden.detach()
         loss, in_chunk = zero.clone(), 0
-    self.tot_steps += steps * env.num_envs
+    self.tot_steps += steps * env.num_envs * self.world_size
+    if self.world_size > 1:  # log the means over all ranks' worlds
+      red = distributed.all_reduce_sum(torch.cat([torch.stack([sums["action"], sums["yaw"]]), ends]))
+      sums = {"action": red[0] / self.world_size, "yaw": red[1] / self.world_size}
+      ends = red[2:]
     stats = {"loss/action": float(sums["action"] / steps), "loss/yaw": float(sums["yaw"] / steps)}
     n_end = float(ends[0])
     if n_end > 0:
@@ -181,14 +198,16 @@ class DistillRunner:
         self._check_finite(iteration, stats)
         self.current_learning_iteration = iteration
         dt = time.monotonic() - t0
-        stats["perf/steps_per_s"] = self.cfg.num_steps_per_env * self.env.num_envs / max(dt, 1e-9)
+        stats["perf/steps_per_s"] = self.cfg.num_steps_per_env * self.env.num_envs * self.world_size / max(dt, 1e-9)
         self._log(iteration, total, stats, t_start)
         if self.log_dir is not None and iteration % self.cfg.save_interval == 0:
           self.save(os.path.join(self.log_dir, f"model_{iteration}.pt"))
         elapsed = time.monotonic() - t_start
-        if budget is not None and iteration < total and (elapsed >= budget or elapsed + dt > budget):
+        if budget is not None and iteration < total and distributed.rank0_flag(
+            elapsed >= budget or elapsed + dt > budget, self.device):
           stopped = True
-          print(f"Time limit of {max_minutes:g} min: stopping after iteration {iteration}", flush=True)
+          if self.rank == 0:
+            print(f"Time limit of {max_minutes:g} min: stopping after iteration {iteration}", flush=True)
           break
       exported = {}
       if self.log_dir is not None:
@@ -208,7 +227,7 @@ class DistillRunner:
     if self._writer is not None:
       for k, v in stats.items():
         self._writer.add_scalar(f"Distill/{k}", v, iteration)
-    if self.cfg.print_progress:
+    if self.cfg.print_progress and self.rank == 0:
       wf = stats.get("episode/waypoint_fraction", float("nan"))
       print(f"[{iteration}/{total}] {stats['perf/steps_per_s']:,.0f} steps/s | action mse {stats['loss/action']:.4f} "
             f"| yaw mse {stats['loss/yaw']:.4f} | waypoints {wf:.3f} | {time.monotonic() - t_start:.0f} s", flush=True)
@@ -240,8 +259,12 @@ class DistillRunner:
       raise CheckpointError(f"checkpoint {path} has {data['num_envs']} envs, this run {self.env.num_envs}")
     self.actor.load_state_dict(data["student_state_dict"])
     self.optimizer.load_state_dict(data["optimizer_state_dict"])
-    self.hidden = data["hidden"].to(self.device).clone()
-    self.env.load_state_dict(data["env_state"])
-    restore_rng_state(data["rng_state"])
     self.current_learning_iteration = int(data["iter"])
+    if self.world_size > 1:  # rank 0's env/GRU/RNG state is no other rank's: keep the fresh per-rank ones
+      distributed.broadcast_module(self.actor)
+      seed_everything(self.cfg.seed + 1_000_003 * self.rank + self.current_learning_iteration)
+    else:
+      self.hidden = data["hidden"].to(self.device).clone()
+      self.env.load_state_dict(data["env_state"])
+      restore_rng_state(data["rng_state"])
     self.tot_steps = int(data.get("tot_steps", 0))

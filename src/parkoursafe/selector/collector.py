@@ -9,6 +9,12 @@ first observation of each episode) are kept. At the end the streams are cut into
 (`dataset.segment_episodes`), split into train / validation by episode, and written as shards
 (``shard_00000.npz`` ... , whole episodes each) with ``metadata.json``: the config, seeds, the policies'
 sha256, counts per outcome and split, feature dimensions and the training frames' normalisation stats.
+
+Under ``torchrun`` the worlds are split across ranks (rank r steps its share with env seed ``seed + 1000 r``
+and splits its episodes with split seed ``seed + 1000 r``) and every rank writes its own shards
+(``shard_r<r>_<k>.npz``) and ``metadata_rank<r>.json``; after a barrier rank 0 merges them into one
+``metadata.json`` (shards in rank order, counts summed, world indices global, normalisation stats pooled
+exactly from the ranks' moments), which ``load_dataset`` reads as usual.
 """
 
 from __future__ import annotations
@@ -123,11 +129,14 @@ def obstacle_heights(bank) -> np.ndarray:
 
 
 def write_dataset(rollout: Rollout, out_dir: str | os.PathLike, val_fraction: float, seed: int, metadata: dict,
-                  bank=None, shard_episodes: int = 4096) -> dict:
-  """Cuts the rollout into episodes, splits by episode, writes shards and metadata.json; returns the metadata."""
+                  bank=None, shard_episodes: int = 4096, rank: int | None = None, world_offset: int = 0) -> dict:
+  """Cuts the rollout into episodes, splits by episode, writes shards and metadata.json; returns the metadata.
+  With `rank` (torchrun): this rank's shards and metadata_rank<rank>.json (with the normalisation moments that
+  `merge_rank_metadata` pools); its world w is world `world_offset + w` of the dataset."""
   out = Path(out_dir)
   out.mkdir(parents=True, exist_ok=True)
-  if any(out.glob("shard_*.npz")):
+  prefix = "shard_" if rank is None else f"shard_r{rank}_"
+  if any(out.glob(prefix + "*.npz")):
     raise FileExistsError(f"{out} already holds dataset shards; choose another folder")
   n, t = rollout.reward.shape
   eps = D.segment_episodes(rollout.done, rollout.failed, rollout.success)
@@ -143,21 +152,24 @@ def write_dataset(rollout: Rollout, out_dir: str | os.PathLike, val_fraction: fl
     s0, s1 = eps.ep_start[e0], eps.ep_start[e1 - 1] + eps.ep_length[e1 - 1]
     sel = (frame_ep >= e0) & (frame_ep < e1)
     shard = {"reward": reward[s0:s1], "ep_length": eps.ep_length[e0:e1], "ep_outcome": eps.ep_outcome[e0:e1],
-             "ep_world": eps.ep_world[e0:e1], "ep_terrain": ep_terrain[e0:e1], "ep_val": val[e0:e1],
+             "ep_world": eps.ep_world[e0:e1] + world_offset, "ep_terrain": ep_terrain[e0:e1], "ep_val": val[e0:e1],
              "ep_obstacle_height": ep_height[e0:e1].astype(np.float32), "frame_ep": frame_ep[sel] - e0,
              "frame_t": frame_t[sel], **{f"feat_{kind}": f[sel] for kind, f in rollout.features.items()}}
-    name = f"shard_{k:05d}.npz"
+    name = f"{prefix}{k:05d}.npz"
     tmp = out / (name + ".tmp.npz")
     np.savez(tmp, **shard)
     os.replace(tmp, out / name)
     files.append(name)
   train_frames = ~val[frame_ep]
-  stats = {}
+  stats, moments = {}, {}
   for kind, f in rollout.features.items():
     if not np.isfinite(f).all():
       raise FloatingPointError(f"input {kind}: non-finite features were collected")
     mean, std = D.feature_stats(f[train_frames] if train_frames.any() else f)
     stats[kind] = {"mean": mean.tolist(), "std": std.tolist()}
+    if rank is not None:
+      x = (f[train_frames] if train_frames.any() else f).astype(np.float64)
+      moments[kind] = {"count": len(x), "mean": x.mean(0).tolist(), "m2": ((x - x.mean(0)) ** 2).sum(0).tolist()}
   outcomes = {name: {"train": int(((eps.ep_outcome == i) & ~val).sum()),
                      "val": int(((eps.ep_outcome == i) & val).sum())}
               for i, name in enumerate(D.OUTCOME_NAMES)}
@@ -166,9 +178,50 @@ def write_dataset(rollout: Rollout, out_dir: str | os.PathLike, val_fraction: fl
                      "episodes": int(len(eps.ep_start)), "val_episodes": int(val.sum()), "outcomes": outcomes},
           "val_fraction": float(val_fraction), "split_seed": int(seed),
           "feature_dims": {k: int(f.shape[1]) for k, f in rollout.features.items()}, "normalization": stats}
-  tmp = out / "metadata.json.tmp"
-  tmp.write_text(json.dumps(meta, indent=2, default=str))
-  os.replace(tmp, out / "metadata.json")
+  if rank is not None:
+    meta.update(rank=int(rank), world_offset=int(world_offset), moments=moments)
+  _write_json(out / ("metadata.json" if rank is None else f"metadata_rank{rank}.json"), meta)
+  return meta
+
+
+def _write_json(path: Path, data: dict) -> None:
+  tmp = path.with_name(path.name + ".tmp")
+  tmp.write_text(json.dumps(data, indent=2, default=str))
+  os.replace(tmp, path)
+
+
+def merge_rank_metadata(out_dir: str | os.PathLike, world_size: int, eps: float = 1e-6) -> dict:
+  """Rank 0, after every rank wrote its part: one metadata.json over all ranks' shards. Counts add up, the
+  normalisation mean/std are those of all ranks' training frames together (pooled moments, float64)."""
+  out = Path(out_dir)
+  paths = [out / f"metadata_rank{r}.json" for r in range(world_size)]
+  missing = [str(p) for p in paths if not p.is_file()]
+  if missing:
+    raise FileNotFoundError(f"cannot merge the selector dataset: rank metadata missing: {missing}")
+  parts = [json.loads(p.read_text()) for p in paths]
+  meta = {k: v for k, v in parts[0].items() if k not in ("rank", "world_offset", "moments")}
+  meta["shards"] = [name for p in parts for name in p["shards"]]
+  counts = {k: sum(p["counts"][k] for p in parts) for k in ("worlds", "steps", "frames", "episodes", "val_episodes")}
+  counts["steps_per_world"] = parts[0]["counts"]["steps_per_world"]
+  counts["outcomes"] = {name: {split: sum(p["counts"]["outcomes"][name][split] for p in parts)
+                               for split in ("train", "val")} for name in D.OUTCOME_NAMES}
+  meta["counts"] = counts
+  meta["collect_wall_s"] = max(p.get("collect_wall_s", 0.0) for p in parts)
+  stats = {}
+  for kind in parts[0]["moments"]:
+    m = [p["moments"][kind] for p in parts]
+    n = np.array([x["count"] for x in m], dtype=np.float64)
+    means = np.array([x["mean"] for x in m])
+    mean = (n[:, None] * means).sum(0) / n.sum()
+    m2 = sum(np.asarray(x["m2"]) for x in m) + (n[:, None] * (means - mean) ** 2).sum(0)
+    std = np.maximum(np.sqrt(m2 / n.sum()), eps)
+    stats[kind] = {"mean": mean.astype(np.float32).tolist(), "std": std.astype(np.float32).tolist()}
+  meta["normalization"] = stats
+  meta["world_size"] = int(world_size)
+  meta["ranks"] = [{"rank": p["rank"], "world_offset": p["world_offset"], "seed": p["seed"],
+                    "split_seed": p["split_seed"], "env_seed": p.get("env_seed"), "counts": p["counts"],
+                    "shards": p["shards"]} for p in parts]
+  _write_json(out / "metadata.json", meta)
   return meta
 
 
@@ -249,16 +302,35 @@ def resolve_policy_file(path: str) -> Path:
   return p
 
 
+def rank_share(num_envs: int, rank: int, world_size: int) -> tuple[int, int]:
+  """(worlds, first world) of `rank` when `num_envs` worlds are split over `world_size` ranks."""
+  base, extra = divmod(num_envs, world_size)
+  if base == 0:
+    raise ValueError(f"collect.env.num_envs = {num_envs} worlds cannot be split over {world_size} ranks")
+  return base + (rank < extra), rank * base + min(rank, extra)
+
+
 def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=print) -> dict:
   """Builds the env (cfg.env, a ParkourEnvConfig) and the policies of a CollectConfig, collects cfg.steps
-  steps per world and writes the dataset to out_dir. Returns its metadata."""
+  steps per world and writes the dataset to out_dir. Returns its metadata. Under torchrun (a collective: every
+  rank calls it) the cfg.env.num_envs worlds are split across ranks, see the module doc."""
   from parkoursafe.envs.parkour import ParkourEnv
+  from parkoursafe.rl import distributed
   from parkoursafe.rl.student import ParkourPolicy
 
   if not cfg.parkour_policy:
     raise ValueError("collect.parkour_policy is empty: give the parkour student (or teacher export) to roll out")
+  rank, world = distributed.world()
+  env_cfg, offset = cfg.env, 0
+  if world > 1:
+    if any(Path(out_dir).glob("shard_*.npz")):
+      raise FileExistsError(f"{out_dir} already holds dataset shards; choose another folder")
+    distributed.barrier()  # every rank has looked before any rank writes
+    num_envs, offset = rank_share(cfg.env.num_envs, rank, world)
+    env_cfg = dataclasses.replace(cfg.env, num_envs=num_envs, seed=cfg.env.seed + 1000 * rank)
+    seed = seed + 1000 * rank
   t0 = time.monotonic()
-  env = ParkourEnv(cfg.env, device=device)
+  env = ParkourEnv(env_cfg, device=device)
   parkour = ParkourPolicy.load(cfg.parkour_policy, device=env.device, teacher_groups=cfg.teacher_groups)
   depth2ray = None
   if "depth_image" in cfg.inputs:
@@ -281,4 +353,14 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
   meta = collection_metadata(cfg, seed, files, time.monotonic() - t0)
   meta["refresh_every"] = clock.refresh_every
   meta["device"] = str(env.device)
-  return write_dataset(rollout, out_dir, cfg.val_fraction, seed, meta, bank=env.bank, shard_episodes=cfg.shard_episodes)
+  if world == 1:
+    return write_dataset(rollout, out_dir, cfg.val_fraction, seed, meta, bank=env.bank,
+                         shard_episodes=cfg.shard_episodes)
+  meta["env_seed"] = env_cfg.seed
+  write_dataset(rollout, out_dir, cfg.val_fraction, seed, meta, bank=env.bank, shard_episodes=cfg.shard_episodes,
+                rank=rank, world_offset=offset)
+  distributed.barrier()  # every rank's shards are on disk
+  if rank == 0:
+    merge_rank_metadata(out_dir, world)
+  distributed.barrier()  # metadata.json is there for every rank to load
+  return json.loads((Path(out_dir) / "metadata.json").read_text())

@@ -11,6 +11,12 @@ between two neighbouring predictions, so it never sits on a validation value. Th
 A cell writes ``cells/<name>/``: ``checkpoint.pt`` (atomic, every epoch: model, optimizer, best state, RNG,
 history; a resumed cell continues from it bit for bit on CPU), ``predictor.pt`` (the final predictor with
 its normalisation, theta and metrics: what the runtime loads), ``result.json``, and TensorBoard scalars.
+
+Under ``torchrun`` every rank holds the whole dataset and draws the same epoch permutation; rank r trains on
+its contiguous 1/G of it (a rank-sharded sampler: per-rank batches of ``batch_size``, G times the samples per
+optimizer step) and the gradients are averaged over ranks, so the predictors stay identical. Rank 0 alone
+scores the validation episodes, keeps the best epoch, writes the checkpoint, the predictor and the result;
+every rank resumes from the same checkpoint.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import numpy as np
 import torch
 
 from parkoursafe.config import to_dict
+from parkoursafe.rl import distributed
 from parkoursafe.rl.checkpoint import atomic_save
 from parkoursafe.selector.config import Cell, TrainSelectorConfig
 from parkoursafe.selector.dataset import window_indices
@@ -138,26 +145,42 @@ def train_cell(cell: Cell, data, cfg: TrainSelectorConfig, out_dir: Path, device
     torch.set_rng_state(ck["torch_rng"])
     state = ck["state"]
     log(f"[{cell.name}] resumed at epoch {state['epoch']}")
+  rank, world = distributed.world()
+  distributed.broadcast_module(model)
+  if world > 1:  # dropout masks differ between ranks (the checkpoint's torch RNG is rank 0's)
+    torch.manual_seed(cfg.seed + 1000 * rank + state["epoch"])
   n_train = len(cd.train["anchor"])
   per_epoch = min(n_train, tc.max_samples_per_epoch) if tc.max_samples_per_epoch else n_train
+  per_rank = per_epoch // world  # equal shards: every rank takes the same batches
+  if per_rank == 0:
+    raise ValueError(f"cell {cell.name}: {per_epoch} training samples per epoch cannot be split over {world} ranks")
   status = "done"
   while state["epoch"] < tc.epochs:
-    if deadline is not None and time.monotonic() > deadline:
+    if deadline is not None and distributed.rank0_flag(time.monotonic() > deadline, device):
       status = "stopped"
       break
     model.train()
     perm = torch.randperm(n_train, generator=gen)[:per_epoch].to(device)
+    if world > 1:
+      perm = perm[rank * per_rank:(rank + 1) * per_rank]  # this rank's shard of the epoch
     total, count = 0.0, 0
-    for i in range(0, per_epoch, tc.batch_size):
+    for i in range(0, len(perm), tc.batch_size):
       x, y = cd.windows(cd.train, perm[i:i + tc.batch_size])
       loss = torch.mean((model.normalized_output(x) - (y - model.target_mean) / model.target_std) ** 2)
       if not torch.isfinite(loss):
         raise FloatingPointError(f"[{cell.name}] non-finite training loss at epoch {state['epoch']}")
       opt.zero_grad(set_to_none=True)
       loss.backward()
+      distributed.average_gradients(model.parameters())
       opt.step()
       total += float(loss.detach()) * len(y)  # one sync per minibatch: training, not the env step path
       count += len(y)
+    if world > 1:
+      sums = distributed.all_reduce_sum(torch.tensor([total, float(count)], dtype=torch.float64, device=device))
+      total, count = float(sums[0]), int(sums[1])
+      if rank != 0:  # rank 0 alone validates, keeps the best epoch and checkpoints
+        state["epoch"] += 1
+        continue
     pred = predict_split(model, cd, cd.val)
     val_mse = float(torch.mean((pred - cd.val["target"]) ** 2))
     state["epoch"] += 1
@@ -172,6 +195,8 @@ def train_cell(cell: Cell, data, cfg: TrainSelectorConfig, out_dir: Path, device
         f"val MSE {val_mse:.3e}")
     atomic_save({"cell": cell.name, "model": model.state_dict(), "optimizer": opt.state_dict(),
                  "generator": gen.get_state(), "torch_rng": torch.get_rng_state(), "state": state}, ckpt_path)
+  if rank != 0:
+    return {"cell": to_dict(cell), "name": cell.name, "status": status, "epochs": state["epoch"], "rank": rank}
   if state["best_epoch"] < 0:  # stopped before the first epoch finished
     result = {"cell": to_dict(cell), "name": cell.name, "status": "stopped", "epochs": 0}
     (out_dir / "result.json").write_text(json.dumps(result, indent=2))

@@ -1,0 +1,30 @@
+"""One rank of a torchrun job (tests/test_distributed_more.py): `train_parkour.py --phase depth2ray ARGS`, then
+the parameters and BatchNorm statistics of the Depth2Ray this rank fitted -> OUT/rank<r>.pt."""
+
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+import torch
+
+import parkoursafe.rl.depth2ray as depth2ray
+
+ROOT = Path(__file__).resolve().parents[2]
+out, argv = Path(sys.argv[1]), sys.argv[2:]
+rank = int(os.environ["RANK"])
+fit = depth2ray.fit_depth2ray
+
+
+def fit_and_dump(model, *args, **kwargs):
+  result = fit(model, *args, **kwargs)
+  torch.save({k: v.clone() for k, v in model.state_dict().items()}, out / f"rank{rank}.pt")
+  return result
+
+
+depth2ray.fit_depth2ray = fit_and_dump
+spec = importlib.util.spec_from_file_location("train_parkour", ROOT / "scripts" / "train_parkour.py")
+mod = importlib.util.module_from_spec(spec)
+sys.modules[spec.name] = mod  # dataclasses look their module up
+spec.loader.exec_module(mod)
+mod.main(argv)
