@@ -78,7 +78,8 @@ def _measure_depth(sim, cfg, n, depth_iters, ratio) -> dict:
   return out
 
 
-def measure(device: str, n: int, backends: list[str], iters: int, depth_iters: int) -> dict:
+def measure(device: str, n: int, backends: list[str], iters: int, depth_iters: int, emit=lambda res: None) -> dict:
+  """One world count; `emit(res)` is called with the partial result after every sensor."""
   import torch
   import warp as wp
 
@@ -117,15 +118,10 @@ def measure(device: str, n: int, backends: list[str], iters: int, depth_iters: i
   def ratio(t):
     return t / t_phys
 
-  res["depth"] = {}
-  default = DepthCameraConfig()
-  for b in backends:
-    try:
-      res["depth"][b] = _measure_depth(sim, dataclasses.replace(default, backend=b), n, depth_iters, ratio)
-    except Exception as e:  # one backend failing (e.g. no graph capture of it) must not hide the others
-      res["depth"][b] = {"error": f"{type(e).__name__}: {e}"}
-    print(json.dumps({"worlds": n, "depth": b, **res["depth"][b]}), flush=True)
-
+  print(json.dumps({"worlds": n, "physics_ms": res["physics_ms"]}), flush=True)
+  emit(res)
+  # the cheap sensors first and the project's own depth kernel before MuJoCo-Warp's backends, so a
+  # run cut short (cold compile on a fresh machine) still has the numbers the targets are about
   for name, make in (("rays", RayFan), ("scan", ScanDots), ("contacts", ContactSensor)):
     s = make(sim)
     s.update()
@@ -134,6 +130,17 @@ def measure(device: str, n: int, backends: list[str], iters: int, depth_iters: i
     res[name] = {"ms": 1e3 * t, "ratio": ratio(t)}
     print(json.dumps({"worlds": n, name: res[name]}), flush=True)
     del s
+    emit(res)
+
+  res["depth"] = {}
+  default = DepthCameraConfig()
+  for b in backends:
+    try:
+      res["depth"][b] = _measure_depth(sim, dataclasses.replace(default, backend=b), n, depth_iters, ratio)
+    except Exception as e:  # one backend failing (e.g. no graph capture of it) must not hide the others
+      res["depth"][b] = {"error": f"{type(e).__name__}: {e}"}
+    print(json.dumps({"worlds": n, "depth": b, **res["depth"][b]}), flush=True)
+    emit(res)
 
   suite = Sensors(sim, SensorsConfig())
 
@@ -185,7 +192,7 @@ def main() -> None:
   device = resolve_device(args.device)
   cuda = device.startswith("cuda")
   worlds = args.worlds or ([4096] if cuda else [64])
-  backends = args.backends or list(DEPTH_BACKENDS)
+  backends = args.backends or sorted(DEPTH_BACKENDS, key=lambda b: b != "warp")  # ours first
   iters = args.iters or (100 if cuda else 30)
   depth_iters = args.depth_iters or (20 if cuda else 5)
   out = {
@@ -199,10 +206,15 @@ def main() -> None:
     import os
 
     out["cpu_threads"] = os.cpu_count()
-  for n in worlds:
-    out["results"].append(measure(device, n, backends, iters, depth_iters))
   Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-  Path(args.out).write_text(json.dumps(out, indent=2))
+
+  def write(partial=None) -> None:  # after every sensor: a run cut off keeps what it measured
+    done = out["results"] + ([partial] if partial is not None else [])
+    Path(args.out).write_text(json.dumps({**out, "results": done, "complete": partial is None}, indent=2))
+
+  for n in worlds:
+    out["results"].append(measure(device, n, backends, iters, depth_iters, emit=write))
+  write()
   print(json.dumps(out, indent=2))
 
 

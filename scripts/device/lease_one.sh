@@ -15,7 +15,7 @@ pack() {
   cp "$OUT"/*.tgz "$REAL_OUT/" 2>/dev/null
   echo "packed after $1 at ${SECONDS}s"
 }
-timeout "${BENCH_S:-120}" python benchmarks/sensors_throughput.py --device cuda --worlds 4096 ${BENCH_EXTRA:-} \
+timeout "${BENCH_S:-240}" python benchmarks/sensors_throughput.py --device cuda --worlds 4096 ${BENCH_EXTRA:-} \
   --out "$OUT/sensors_throughput_gpu.json" > "$OUT/sensors.log" 2>&1
 echo "sensors rc=$?"; grep -v "^Module" "$OUT/sensors.log" | tail -12; pack bench
 AVOID_EVAL=${AVOID_EVAL:-512} TEACHER_EVAL=${TEACHER_EVAL:-600} bash scripts/device/train.sh "$1" \
