@@ -61,6 +61,19 @@ def test_parkour_env_optional_groups_and_shared_avoid_obs():
   assert torch.allclose(obs["avoid"][:, 6:18], env.sim.joint_pos - env.q_default)
 
 
+def test_avoid_time_input_uses_the_avoid_policys_horizon():
+  import dataclasses
+  from parkoursafe.envs.avoid import AvoidObsConfig
+  env = parkour_env(use_rays=True)
+  env.reset()
+  t = env.task.episode_length_s
+  env.time_left[:] = torch.linspace(0.0, t, N)
+  own = avoid_policy_observation(env, env.ray_fan.encoded, AvoidObsConfig())
+  assert own[:, 45].tolist() == pytest.approx((env.time_left / t).tolist())
+  nine = avoid_policy_observation(env, env.ray_fan.encoded, dataclasses.replace(AvoidObsConfig(), time_horizon_s=9.0))
+  assert nine[:, 45].tolist() == pytest.approx([min(x, 9.0) / 9.0 for x in env.time_left.tolist()])
+
+
 def test_depth_frames_arrive_at_the_configured_rate():
   env = parkour_env(use_depth=True)
   env.reset()

@@ -61,3 +61,4 @@ env:
     noise_std: 0.0
     dropout_prob: 0.0
   rays: {num_rays: 11, fov_deg: 90.0, min_range: 0.1, max_range: 6.0}
+  avoid_obs: {time_horizon_s: 9.0}   # the avoid policy's episode length (configs/train_avoid.yaml): its time input

@@ -38,6 +38,10 @@ class AvoidObsConfig:
   clip: float = bounded(100.0, 0.0, None)
   ray_source: str = choice("privileged", ("privileged", "depth"))
   use_depth: bool = False  # own a depth camera and add the obs group "depth" (needed by ray_source: depth)
+  # the episode length the "time left / T" input is scaled by: 0 = this env's own. An env with longer
+  # episodes than the avoid policy trained on (ParkourEnv, 20 s vs 9 s) sets the training length, and
+  # the input reads min(time left, T) / T, the range the policy saw
+  time_horizon_s: float = bounded(0.0, 0.0, None)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,9 +79,16 @@ def avoid_policy_observation(env, rays_encoded: torch.Tensor, cfg: AvoidObsConfi
   goal = torch.cat([
     env.goal_in_base * o.goal_scale,
     env.heading_error[:, None],
-    (env.time_left / env.task.episode_length_s)[:, None],
+    _time_left_fraction(env, o)[:, None],
   ], dim=1)
   return torch.clamp(torch.cat([proprio, goal, rays_encoded], dim=1), -o.clip, o.clip)
+
+
+def _time_left_fraction(env, o: AvoidObsConfig) -> torch.Tensor:
+  """time left / T with T = the env's episode length, or min(time left, T) / T for a set horizon."""
+  if o.time_horizon_s <= 0.0:
+    return env.time_left / env.task.episode_length_s
+  return torch.clamp(env.time_left, max=o.time_horizon_s) / o.time_horizon_s
 
 
 _DEPTH_STATE = ("ring", "image_wp", "pitch_wp", "reset_count", "frame_count")
