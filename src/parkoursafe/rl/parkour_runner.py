@@ -26,7 +26,7 @@ from rsl_rl.runners import OnPolicyRunner
 
 import parkoursafe
 from parkoursafe.config import to_dict
-from parkoursafe.rl.checkpoint import CheckpointError, CheckpointNotFoundError, plain, restore_rng_state
+from parkoursafe.rl.checkpoint import CheckpointError, CheckpointNotFoundError, plain
 from parkoursafe.rl.roa import ROAPPO
 from parkoursafe.rl.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, _fmt, seed_everything
 
@@ -149,24 +149,4 @@ class ROARunner(PPOLagrangianRunner):
     has_env_state = data.get("env_state") is not None
     if parts["env"] and has_env_state and not callable(getattr(self.env, "load_state_dict", None)):
       raise CheckpointError(f"checkpoint {path} holds an env state but {type(self.env).__name__} has no load_state_dict")
-    backup = copy.deepcopy(self.checkpoint_dict())
-    try:
-      resume = self.alg.load(data, parts, strict)
-      if parts["rng"]:
-        restore_rng_state(data["rng_state"])
-      if parts["env"] and has_env_state:
-        self.env.load_state_dict(data["env_state"])
-      if resume:
-        self.current_learning_iteration = int(data["iter"])
-        self.logger.tot_timesteps = data["logger_state"]["tot_timesteps"]
-        self.logger.tot_time = data["logger_state"]["tot_time"]
-    except Exception as e:
-      self._restore_state(backup)
-      if isinstance(e, CheckpointError):
-        raise
-      detail = str(e).strip().replace("\n", " ")
-      raise CheckpointError(f"checkpoint {path} does not fit this runner ({type(e).__name__}: {detail[:2000]}); was it "
-                            "written with other network sizes or observations? The runner was left unchanged.") from e
-    if self.is_distributed and parts["rng"]:
-      seed_everything(int(self.seed or 0) + 1_000_003 * self.gpu_global_rank + self.current_learning_iteration)
-    return data.get("infos")
+    return self._apply_checkpoint(data, parts, strict, path)

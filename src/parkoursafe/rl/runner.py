@@ -504,6 +504,12 @@ class PPOLagrangianRunner(OnPolicyRunner):
         f"checkpoint {path} holds an env state but {type(self.env).__name__} has no load_state_dict"
       )
 
+    return self._apply_checkpoint(data, parts, strict, path)
+
+  def _apply_checkpoint(self, data: dict, parts: dict, strict: bool, path) -> dict | None:
+    """Loads the selected `parts` of a read checkpoint; on any failure restores the runner as it was
+    and raises CheckpointError. Shared by every runner built on this one (ROARunner)."""
+    has_env_state = data.get("env_state") is not None
     backup = copy.deepcopy(self.checkpoint_dict())
     try:
       resume = self.alg.load(data, parts, strict)
