@@ -69,3 +69,7 @@ train:
       # 25 (OmniSafe's default for 1000-step tasks) would never bind and lets the policy end its
       # episodes on purpose (cost 1). 0.5 allows about one failure in two episodes at most.
       lagrangian: {init: 0.001, lr: 0.035, cost_limit: 0.5}
+      # with the limit binding from the start (0.5), a CPU run's lambda reached 9 while the exploring
+      # policy still stumbled (episode cost 1.3-3) and it learned to stand still; a loose limit first:
+      # cost_limit_start: 3.0
+      # cost_limit_anneal_updates: 300

@@ -472,3 +472,36 @@ def test_pid_lagrangian_settles_near_the_limit(unconstrained_episode_cost):
   j_pid = _evaluate_episode_cost(runner)
   assert abs(j_pid - LIMIT) < 2.5, j_pid  # damped: ends near the limit instead of overshooting
   assert abs(j_pid - LIMIT) < abs(unconstrained_episode_cost - LIMIT) - 5.0
+
+
+def test_cost_limit_curriculum_by_hand():
+  # SGD, lr 0.1: lambda += 0.1 * (J_c - d_k) with d_k = 5 + (1 - 5) * min(1, k / 4)
+  lag = make_lagrangian(from_dict(LagrangianConfig, {"cost_limit": 1.0, "cost_limit_start": 5.0,
+                                                     "cost_limit_anneal_updates": 4, "optimizer": "sgd",
+                                                     "lr": 0.1, "init": 1.0}))
+  lam, used = 1.0, []
+  for k in range(6):
+    d = 5.0 + (1.0 - 5.0) * min(1.0, k / 4)
+    lam = max(0.0, lam + 0.1 * (3.0 - d))
+    lag.update(3.0)
+    used.append(lag.cost_limit)
+    assert lag.value == pytest.approx(lam)
+  assert used == pytest.approx([5.0, 4.0, 3.0, 2.0, 1.0, 1.0])
+  # a skipped update (no finished episode) does not advance the curriculum
+  assert not lag.update(None) and lag.num_updates == 6
+  # resume: the schedule follows the restored update count
+  fresh = make_lagrangian(from_dict(LagrangianConfig, {"cost_limit": 1.0, "cost_limit_start": 5.0,
+                                                       "cost_limit_anneal_updates": 4, "optimizer": "sgd", "lr": 0.1}))
+  state = make_lagrangian(from_dict(LagrangianConfig, {"cost_limit": 1.0, "cost_limit_start": 5.0,
+                                                       "cost_limit_anneal_updates": 4, "optimizer": "sgd", "lr": 0.1}))
+  state.update(3.0)
+  state.update(3.0)
+  fresh.load_state_dict(state.state_dict())
+  assert fresh.cost_limit == pytest.approx(3.0)
+  # the PID multiplier takes the same schedule
+  pid = make_lagrangian(from_dict(LagrangianConfig, {"method": "pid", "cost_limit": 1.0, "cost_limit_start": 3.0,
+                                                     "cost_limit_anneal_updates": 2}))
+  pid.update(0.0)
+  pid.update(0.0)
+  pid.update(0.0)
+  assert pid.cost_limit == pytest.approx(1.0)

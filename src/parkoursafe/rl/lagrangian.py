@@ -62,6 +62,11 @@ class LagrangianConfig:
   cost_limit: float = bounded(25.0, 0.0, None)  # d: limit on the mean (undiscounted) episode cost
   init: float = bounded(0.001, 0.0, None)  # lambda_0
   max_lambda: float | None = bounded(None, 0.0, None)  # upper clamp (None: unbounded)
+  # cost-limit curriculum: d goes linearly from cost_limit_start to cost_limit over the first
+  # cost_limit_anneal_updates lambda updates (None: the limit holds from the start). A loose limit
+  # first lets an untrained policy explore (fall, stumble) before the constraint binds.
+  cost_limit_start: float | None = bounded(None, 0.0, None)
+  cost_limit_anneal_updates: int = bounded(0, 0, None)
   # method "lagrangian"
   lr: float = bounded(0.035, 0.0, None)
   optimizer: str = choice("adam", ("adam", "sgd"))
@@ -89,6 +94,23 @@ class LagrangeMultiplier(ABC):
   def __init__(self) -> None:
     self.num_updates = 0
     self.last_cost: float | None = None  # the last J_c an update used
+    self._limit_schedule: tuple[float, float, int] | None = None  # (start, final, updates)
+
+  def anneal_cost_limit(self, start: float, updates: int) -> None:
+    """Cost-limit curriculum: the k-th update uses d_k = start + (d - start) * min(1, k / updates),
+    with d the configured limit (k counts from 0; updates <= 0: d from the first update on)."""
+    if start < 0:
+      raise ValueError(f"cost_limit_start must be >= 0, got {start}")
+    final = self._limit_schedule[1] if self._limit_schedule else self.cost_limit
+    self._limit_schedule = (float(start), float(final), int(updates))
+    self._apply_limit_schedule()
+
+  def _apply_limit_schedule(self) -> None:
+    if self._limit_schedule is None:
+      return
+    start, final, n = self._limit_schedule
+    frac = 1.0 if n <= 0 else min(1.0, self.num_updates / n)
+    self.cost_limit = start + (final - start) * frac
 
   @property
   @abstractmethod
@@ -103,6 +125,7 @@ class LagrangeMultiplier(ABC):
     if mean_episode_cost is None:
       return False
     cost = _check_cost(mean_episode_cost)
+    self._apply_limit_schedule()
     self._update(cost)
     self.last_cost = cost
     self.num_updates += 1
@@ -120,6 +143,7 @@ class LagrangeMultiplier(ABC):
       raise ValueError(f"state of a {state.get('type')!r} cannot be loaded into a {type(self).__name__}")
     self.num_updates = int(state["num_updates"])
     self.last_cost = state["last_cost"]
+    self._apply_limit_schedule()
 
   def __repr__(self) -> str:
     return f"{type(self).__name__}(lambda={self.value:.6g}, cost_limit={self.cost_limit})"
@@ -275,6 +299,13 @@ class PIDLagrangian(LagrangeMultiplier):
 def make_lagrangian(cfg: LagrangianConfig | None = None) -> LagrangeMultiplier:
   """The multiplier a :class:`LagrangianConfig` describes."""
   cfg = cfg or LagrangianConfig()
+  multiplier = _make_multiplier(cfg)
+  if cfg.cost_limit_start is not None:
+    multiplier.anneal_cost_limit(cfg.cost_limit_start, cfg.cost_limit_anneal_updates)
+  return multiplier
+
+
+def _make_multiplier(cfg: LagrangianConfig) -> LagrangeMultiplier:
   if cfg.method == "lagrangian":
     return Lagrangian(
       init=cfg.init, lr=cfg.lr, cost_limit=cfg.cost_limit, optimizer=cfg.optimizer, max_lambda=cfg.max_lambda
