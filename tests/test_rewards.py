@@ -105,3 +105,15 @@ def test_step_reward_scales_by_dt_and_clips_only_when_asked():
   clipped = dataclasses.replace(cfg, only_positive_rewards=True)
   assert R.step_reward(terms, clipped, 0.02).tolist() == pytest.approx([0.2, 0.0])
   assert R.step_reward(terms, dataclasses.replace(cfg, scale_by_dt=False), 0.02).tolist() == pytest.approx([10.0, -20.0])
+
+
+def test_termination_penalty_only_on_failures_after_the_clip():
+  import dataclasses
+  terms = {n: torch.zeros(3) for n in R.TASK_TERMS + R.REG_TERMS}
+  terms["fly"] = torch.tensor([1.0, 1.0, 0.0])  # -20 per second before the clip
+  cfg = dataclasses.replace(R.AvoidRewardConfig(), only_positive_rewards=True, termination_penalty=5.0)
+  terminated = torch.tensor([True, False, True])
+  assert R.step_reward(terms, cfg, 0.02, terminated).tolist() == pytest.approx([-5.0, 0.0, -5.0])
+  assert R.step_reward(terms, cfg, 0.02).tolist() == pytest.approx([0.0, 0.0, 0.0])  # no flags: no penalty
+  plain = R.AvoidRewardConfig()  # the paper's Eq. 10: no penalty even with flags
+  assert R.step_reward(terms, plain, 0.02, terminated).tolist() == pytest.approx([-0.4, -0.4, 0.0])

@@ -234,7 +234,7 @@ class AvoidEnv(NavigationEnv):
     c = self.env_cfg.reward
     terms = self.reward_terms()
     scale = self.dt if c.scale_by_dt else 1.0
-    rew = R.step_reward(terms, c, self.dt)
+    rew = R.step_reward(terms, c, self.dt, terminated)
     c_col = R.collision_cost(self.contacts.body_collision)
     cost = R.total_cost(c_col, R.feet_collision_cost(self.contacts.foot_side_contact),
                         R.termination_cost(terminated, time_out))

@@ -206,6 +206,9 @@ class AvoidRewardConfig:
   # untrained policy can no longer escape the early negative regularisation by ending its episodes
   # (the cost's c_termination only bites once lambda has grown).
   only_positive_rewards: bool = False
+  # not in the paper: a one-off reward penalty on a failure termination (fall, trunk contact), added
+  # after the clip. 0 keeps Eq. 10; > 0 makes ending an episode early never pay, whatever lambda is.
+  termination_penalty: float = bounded(0.0, 0.0, None)
 
 
 TASK_TERMS = ("pos_soft", "pos_tight", "heading", "stand", "agile", "stall")
@@ -232,8 +235,11 @@ def total_reward(terms, cfg: AvoidRewardConfig):
   return task_reward(terms, cfg) + regularization_reward(terms, cfg)
 
 
-def step_reward(terms, cfg: AvoidRewardConfig, dt: float):
+def step_reward(terms, cfg: AvoidRewardConfig, dt: float, terminated=None):
   """The reward PPO sees per policy step: Eq. 10, times dt (`scale_by_dt`), clipped at 0 if
-  `only_positive_rewards`."""
+  `only_positive_rewards`, minus `termination_penalty` where `terminated` (a failure, not a time-out)."""
   r = total_reward(terms, cfg) * (dt if cfg.scale_by_dt else 1.0)
-  return r.clamp_min(0.0) if cfg.only_positive_rewards else r
+  r = r.clamp_min(0.0) if cfg.only_positive_rewards else r
+  if cfg.termination_penalty > 0.0 and terminated is not None:
+    r = r - cfg.termination_penalty * terminated.float()
+  return r
