@@ -84,8 +84,11 @@ def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
   return path
 
 
-def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device | None = None) -> dict:
-  """Reads and structurally validates a PPO-Lagrangian checkpoint; raises CheckpointError."""
+def read_checkpoint(path: str | os.PathLike, fmt: str, version: int, required: tuple[str, ...],
+                    map_location: str | torch.device | None = None, format_hint: str = "") -> dict:
+  """Reads a parkoursafe checkpoint of format `fmt` / `version` holding the `required` keys, with
+  ``torch.load(weights_only=True)``; raises CheckpointNotFoundError / CheckpointError naming the file.
+  `format_hint` is appended to the wrong-format message."""
   path = Path(path)
   if not path.is_file():
     hint = ""
@@ -97,24 +100,26 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device | 
   except Exception as e:  # truncated zip, garbage bytes, pickled code objects, ...
     raise CheckpointError(
       f"could not read checkpoint {path} ({path.stat().st_size} bytes): it is corrupt, truncated or not a "
-      f"torch checkpoint written by parkoursafe.rl [{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}]"
+      f"torch checkpoint written by parkoursafe [{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}]"
     ) from e
   if not isinstance(data, dict):
     raise CheckpointError(f"checkpoint {path} holds a {type(data).__name__}, expected a dict")
-  if data.get("format") != CHECKPOINT_FORMAT:
+  if data.get("format") != fmt:
+    raise CheckpointError(f"checkpoint {path} is not a {fmt} checkpoint (format={data.get('format')!r}){format_hint}")
+  if data.get("format_version") != version:
     raise CheckpointError(
-      f"checkpoint {path} is not a {CHECKPOINT_FORMAT} checkpoint (format={data.get('format')!r}); "
-      "plain rsl-rl checkpoints cannot be resumed by the PPO-Lagrangian runner"
+      f"checkpoint {path} has format version {data.get('format_version')!r}, this code reads version {version}"
     )
-  if data.get("format_version") != CHECKPOINT_VERSION:
-    raise CheckpointError(
-      f"checkpoint {path} has format version {data.get('format_version')!r}, this code reads version "
-      f"{CHECKPOINT_VERSION}"
-    )
-  missing = [k for k in REQUIRED_KEYS if k not in data]
+  missing = [k for k in required if k not in data]
   if missing:
     raise CheckpointError(f"checkpoint {path} is incomplete: missing keys {missing}")
   return data
+
+
+def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device | None = None) -> dict:
+  """Reads and structurally validates a PPO-Lagrangian checkpoint; raises CheckpointError."""
+  return read_checkpoint(path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, REQUIRED_KEYS, map_location,
+                         "; plain rsl-rl checkpoints cannot be resumed by the PPO-Lagrangian runner")
 
 
 def capture_rng_state() -> dict:

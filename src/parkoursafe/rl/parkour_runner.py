@@ -12,23 +12,17 @@ latent (the deployable teacher). A resumed run reproduces an uninterrupted one b
 
 from __future__ import annotations
 
-import copy
 import datetime
 import math
 import os
 import warnings
-from pathlib import Path
 
 import torch
 
-from rsl_rl.env import VecEnv
-from rsl_rl.runners import OnPolicyRunner
-
-import parkoursafe
 from parkoursafe.config import to_dict
-from parkoursafe.rl.checkpoint import CheckpointError, CheckpointNotFoundError, plain
+from parkoursafe.rl.checkpoint import CheckpointError, plain, read_checkpoint
 from parkoursafe.rl.roa import ROAPPO
-from parkoursafe.rl.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, _fmt, seed_everything
+from parkoursafe.rl.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, _fmt
 
 __all__ = ["ROARunner", "ROA_CHECKPOINT_FORMAT", "load_roa_checkpoint"]
 
@@ -42,25 +36,7 @@ LOAD_PARTS = ("actor", "critic", "optimizer", "iteration", "rnd", "roa", "rng", 
 
 def load_roa_checkpoint(path: str | os.PathLike, map_location=None) -> dict:
   """Reads and structurally validates a ROA-PPO checkpoint; raises CheckpointError."""
-  path = Path(path)
-  if not path.is_file():
-    hint = " (only an unfinished .tmp exists: the writer was interrupted)" if path.with_name(path.name + ".tmp").is_file() else ""
-    raise CheckpointNotFoundError(f"checkpoint not found: {path}{hint}")
-  try:
-    data = torch.load(path, map_location=map_location, weights_only=True)
-  except Exception as e:
-    raise CheckpointError(f"could not read checkpoint {path} ({path.stat().st_size} bytes): corrupt, truncated or "
-                          f"not a torch checkpoint [{type(e).__name__}]") from e
-  if not isinstance(data, dict) or data.get("format") != ROA_CHECKPOINT_FORMAT:
-    fmt = data.get("format") if isinstance(data, dict) else type(data).__name__
-    raise CheckpointError(f"checkpoint {path} is not a {ROA_CHECKPOINT_FORMAT} checkpoint (format={fmt!r})")
-  if data.get("format_version") != ROA_CHECKPOINT_VERSION:
-    raise CheckpointError(f"checkpoint {path} has format version {data.get('format_version')!r}, this code reads "
-                          f"version {ROA_CHECKPOINT_VERSION}")
-  missing = [k for k in REQUIRED_KEYS if k not in data]
-  if missing:
-    raise CheckpointError(f"checkpoint {path} is incomplete: missing keys {missing}")
-  return data
+  return read_checkpoint(path, ROA_CHECKPOINT_FORMAT, ROA_CHECKPOINT_VERSION, REQUIRED_KEYS, map_location)
 
 
 class ROALogger(SafeLogger):
@@ -80,27 +56,12 @@ class ROARunner(PPOLagrangianRunner):
 
   alg: ROAPPO
 
-  def __init__(self, env: VecEnv, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
-    cfg = copy.deepcopy(train_cfg)
-    cfg.setdefault("algorithm", {}).setdefault("class_name", DEFAULT_ROA_ALGORITHM)
-    cfg.setdefault("obs_groups", {})
-    cfg.setdefault("save_interval", 50)
-    if "num_steps_per_env" not in cfg:
-      raise KeyError("train_cfg needs 'num_steps_per_env'")
-    self.seed = cfg.get("seed")
-    if self.seed is not None:
-      seed_everything(int(self.seed) + int(os.getenv("RANK", "0")))
-    OnPolicyRunner.__init__(self, env, cfg, log_dir=log_dir, device=device)  # builds ROAPPO (PPO's construction)
-    if not isinstance(self.alg, ROAPPO):
-      raise TypeError(f"ROARunner needs a ROAPPO algorithm, got {type(self.alg).__name__}")
-    self.log_dir = log_dir
-    self.logger = ROALogger(
-      log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
-      is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size, gpu_global_rank=self.gpu_global_rank,
-      device=self.device, episode_window=1, print_progress=bool(self.cfg.get("print_progress", True)))
-    self.logger.git_status_repos.append(parkoursafe.__file__)
-    self.current_learning_iteration = 0
-    self.last_checkpoint: Path | None = None
+  default_algorithm = DEFAULT_ROA_ALGORITHM
+  algorithm_type = ROAPPO
+  logger_type = ROALogger
+
+  def _episode_window(self) -> int:
+    return 1  # no cost: the window only smooths the (absent) episode cost
 
   def _check_finite(self, iteration: int, loss_dict: dict) -> None:
     bad = sorted(k for k, v in loss_dict.items() if v is not None and not math.isfinite(v))

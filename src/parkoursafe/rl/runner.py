@@ -203,10 +203,14 @@ class PPOLagrangianRunner(OnPolicyRunner):
   """rsl-rl's OnPolicyRunner for :class:`PPOLagrangian` with time-boxed, exactly resumable runs."""
 
   alg: PPOLagrangian
+  # what a subclass swaps (ROARunner): the algorithm it builds and checks, and its logger
+  default_algorithm = DEFAULT_ALGORITHM
+  algorithm_type: type = PPOLagrangian
+  logger_type: type = SafeLogger
 
   def __init__(self, env: VecEnv, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
     cfg = copy.deepcopy(train_cfg)
-    cfg.setdefault("algorithm", {}).setdefault("class_name", DEFAULT_ALGORITHM)
+    cfg.setdefault("algorithm", {}).setdefault("class_name", self.default_algorithm)
     cfg.setdefault("obs_groups", {})
     cfg.setdefault("save_interval", 50)
     if "num_steps_per_env" not in cfg:
@@ -215,10 +219,11 @@ class PPOLagrangianRunner(OnPolicyRunner):
     if self.seed is not None:
       seed_everything(int(self.seed) + int(os.getenv("RANK", "0")))
     super().__init__(env, cfg, log_dir=log_dir, device=device)
-    if not isinstance(self.alg, PPOLagrangian):
-      raise TypeError(f"PPOLagrangianRunner needs a PPOLagrangian algorithm, got {type(self.alg).__name__}")
+    if not isinstance(self.alg, self.algorithm_type):
+      raise TypeError(f"{type(self).__name__} needs a {self.algorithm_type.__name__} algorithm, "
+                      f"got {type(self.alg).__name__}")
     self.log_dir = log_dir
-    self.logger = SafeLogger(
+    self.logger = self.logger_type(
       log_dir=log_dir,
       cfg=self.cfg,
       env_cfg=self.env.cfg,
@@ -227,12 +232,16 @@ class PPOLagrangianRunner(OnPolicyRunner):
       gpu_world_size=self.gpu_world_size,
       gpu_global_rank=self.gpu_global_rank,
       device=self.device,
-      episode_window=self.alg.safety_cfg.episode_cost_window,
+      episode_window=self._episode_window(),
       print_progress=bool(self.cfg.get("print_progress", True)),
     )
     self.logger.git_status_repos.append(parkoursafe.__file__)
     self.current_learning_iteration = 0  # completed iterations
     self.last_checkpoint: Path | None = None
+
+  def _episode_window(self) -> int:
+    """How many finished episodes the logger averages the episode cost over."""
+    return self.alg.safety_cfg.episode_cost_window
 
   def _configure_multi_gpu(self) -> None:
     """rsl-rl's multi-GPU set-up (NCCL, one GPU per process), plus the same on CPU processes over gloo

@@ -27,7 +27,7 @@ import torch.nn as nn
 from tensordict import TensorDict
 
 from parkoursafe.config import bounded, choice, from_dict, to_dict
-from parkoursafe.rl.checkpoint import CheckpointError, CheckpointNotFoundError, find_latest_checkpoint
+from parkoursafe.rl.checkpoint import CheckpointError, find_latest_checkpoint, read_checkpoint
 
 STUDENT_CHECKPOINT_FORMAT = "parkoursafe.depth_student"
 STUDENT_CHECKPOINT_VERSION = 1
@@ -125,24 +125,8 @@ def distillation_loss(actions: torch.Tensor, teacher_actions: torch.Tensor, yaw:
 # ------------------------------------------------------------------------------------------ checkpoints
 def load_student_checkpoint(path: str | os.PathLike, map_location=None) -> dict:
   """Reads a student checkpoint (format ``parkoursafe.depth_student``); raises CheckpointError."""
-  path = Path(path)
-  if not path.is_file():
-    raise CheckpointNotFoundError(f"student checkpoint not found: {path}")
-  try:
-    data = torch.load(path, map_location=map_location, weights_only=True)
-  except Exception as e:
-    raise CheckpointError(f"could not read checkpoint {path}: corrupt, truncated or not a torch checkpoint "
-                          f"[{type(e).__name__}]") from e
-  if not isinstance(data, dict) or data.get("format") != STUDENT_CHECKPOINT_FORMAT:
-    fmt = data.get("format") if isinstance(data, dict) else type(data).__name__
-    raise CheckpointError(f"checkpoint {path} is not a {STUDENT_CHECKPOINT_FORMAT} checkpoint (format={fmt!r})")
-  if data.get("format_version") != STUDENT_CHECKPOINT_VERSION:
-    raise CheckpointError(f"checkpoint {path} has format version {data.get('format_version')!r}, expected "
-                          f"{STUDENT_CHECKPOINT_VERSION}")
-  for k in ("student_cfg", "student_state_dict"):
-    if k not in data:
-      raise CheckpointError(f"checkpoint {path} is incomplete: missing '{k}'")
-  return data
+  return read_checkpoint(path, STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, ("student_cfg", "student_state_dict"),
+                         map_location)
 
 
 DEPLOY_KEYS = ("format", "format_version", "iter", "tot_steps", "student_cfg", "student_state_dict", "distill_cfg", "teacher")
