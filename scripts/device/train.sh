@@ -18,5 +18,5 @@ for p in "${pids[@]}"; do wait "$p"; echo "job $p rc=$?"; done
 for f in "$OUT"/*.log; do echo "== $f"; grep -v "^\[" "$f" | tail -25; grep "^\[" "$f" | tail -2; done
 # keep the newest checkpoint of each run only (the others are GBs of history we do not need here)
 for d in "$RUNS"/*/*/; do ls -1v "$d"model_*.pt 2>/dev/null | head -n -1 | xargs -r rm -f; done
-for k in avoid parkour_teacher; do [ -d "$RUNS/$k" ] && tar czf "$OUT/runs_$k.tgz" -C "$RUNS" "$k"; done
+[ -n "${NO_TAR:-}" ] || for k in avoid parkour_teacher; do [ -d "$RUNS/$k" ] && tar czf "$OUT/runs_$k.tgz" -C "$RUNS" "$k"; done
 ls -la "$OUT"

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# The whole GPU pipeline as ONE detached job (start it with `setsid nohup ... &`): it outlives the
+# device call that starts it and runs on while later calls watch it (scripts/device/watch.sh), so no
+# stage pays a restart. Stages: sensor benchmark (beside the trainings), the parkour teacher and
+# three avoid-reward variants side by side, the best avoid run (eval success, then progress) feeds
+# Depth2Ray, the depth student, the selector grid and the full evaluation.
+# usage: TRAIN_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. bash scripts/device/pipeline.sh
+set -u
+export OUT=/tmp/pipe/out
+source scripts/device/env.sh
+stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
+stage start
+timeout "${BENCH_S:-420}" python benchmarks/sensors_throughput.py --device cuda --worlds 4096 \
+  --out "$OUT/sensors_throughput_gpu.json" > "$OUT/sensors.log" 2>&1 &
+AVOID_EVAL=${AVOID_EVAL:-512} TEACHER_EVAL=${TEACHER_EVAL:-600} NO_TAR=1 bash scripts/device/train.sh "${TRAIN_MIN:-9}" \
+  teacher:configs/train_parkour_teacher.yaml:teacher_v1 \
+  avoid:configs/train_avoid_penalty_curriculum.yaml:avoid_pc \
+  avoid:configs/train_avoid_penalty_curriculum_std05.yaml:avoid_pc05 \
+  avoid:configs/train_avoid_paper_curriculum.yaml:avoid_paper > "$OUT/train_stage.log" 2>&1
+stage "trainings done"
+best=$(python - <<'PY'
+import json, pathlib
+runs = []
+for p in pathlib.Path("/tmp/runs/avoid").glob("*/eval.json"):
+  e = json.loads(p.read_text())
+  runs.append((e["success_rate"][0], e["mean_progress_m"][0], p.parent.name))
+print(max(runs)[2] if runs else "avoid_pc")
+PY
+)
+echo "$best" > "$OUT/best_avoid.txt"; stage "best avoid run: $best"
+wait  # the sensor benchmark
+stage "sensors benchmark done"
+STUDENT_EVAL=${STUDENT_EVAL:-512} D2R_EVAL=${D2R_EVAL:-512} bash scripts/device/student_d2r.sh "${STUDENT_MIN:-3}" \
+  "${D2R_MIN:-2.5}" teacher_v1 "$best" > "$OUT/student_stage.log" 2>&1
+stage "student + depth2ray done"
+SEL_EXTRA=${SEL_EXTRA:---num-envs 1024 --steps 400} EVAL1_S=${EVAL1_S:-150} EVAL2_S=${EVAL2_S:-60} \
+  GRID_EPISODES=${GRID_EPISODES:-256} bash scripts/device/selector_eval.sh "${SEL_MIN:-1.5}" "$best" > "$OUT/selector_stage.log" 2>&1
+stage "selector + evaluation done"
+touch "$OUT/DONE"
