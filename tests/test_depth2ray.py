@@ -113,3 +113,32 @@ def test_depth2ray_phase_end_to_end(tmp_path):
   assert ev["success_rate_difference"] == pytest.approx(ev["depth2ray_rays"]["success_rate"][0]
                                                         - ev["privileged_rays"]["success_rate"][0])
   assert "depth - privileged" in (run_dir / "avoid_depth_eval.md").read_text()
+
+
+def test_overshooting_predictions_still_learn():
+  """Most rays sit at max range: a net whose outputs start above the encoded range must still get
+  gradients (a clamp inside training froze a GPU run at one loss value for every epoch)."""
+  from parkoursafe.rl.depth2ray import fit_depth2ray
+
+  torch.manual_seed(0)
+  cfg = Depth2RayConfig(depth_height=8, depth_width=8, num_rays=2, widths=(4, 4, 4, 4))
+  model = Depth2Ray(cfg)
+  hi = math.log2(cfg.max_range)
+  with torch.no_grad():
+    model.head.bias.fill_(hi + 1.0)  # every prediction overshoots the top of the range
+  x = torch.rand(256, 1, 8, 8)
+  # ray 0 always at max range (a miss), ray 1 closer the brighter the image
+  y = torch.stack([torch.full((256,), hi), hi - 2.0 * x.mean(dim=(1, 2, 3))], dim=1)
+  model.train()
+  loss = torch.mean((model(x[:, 0]) - y) ** 2)
+  loss.backward()
+  assert model.head.bias.grad.abs().min() > 0.1
+  model.zero_grad()
+  before = ray_errors_m(model, x[200:], y[200:])["mse_encoded"]
+  out = fit_depth2ray(model, (x[:200], y[:200]), (x[200:], y[200:]), epochs=15, batch_size=32, lr=3e-3, log=lambda s: None)
+  losses = [h["train_mse_encoded"] for h in out["history"]]
+  assert len(set(round(v, 9) for v in losses)) > 1
+  assert out["best_val_mse_encoded"] < 0.1 * before
+  model.eval()
+  p = model(x[:4, 0])
+  assert (p <= hi + 1e-6).all() and (p >= math.log2(cfg.min_range) - 1e-6).all()

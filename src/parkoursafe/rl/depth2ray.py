@@ -66,7 +66,7 @@ class BasicBlock(nn.Module):
 
 
 class Depth2Ray(nn.Module):
-  """Depth (N, H, W) or (N, K, H, W) -> (N, R) log2-encoded rays, clamped to the RayFan's range."""
+  """Depth (N, H, W) or (N, K, H, W) -> (N, R) log2-encoded rays, clamped to the RayFan's range in eval mode."""
 
   def __init__(self, cfg: Depth2RayConfig | None = None):
     super().__init__()
@@ -88,7 +88,10 @@ class Depth2Ray(nn.Module):
       raise ValueError(f"Depth2Ray takes {self.cfg.frames} frame(s), got input of shape {tuple(depth.shape)}")
     x = self.layers(self.stem(x))
     out = self.head(torch.flatten(torch.mean(x, dim=(2, 3)), 1))
-    return torch.clamp(out, self.enc_lo, self.enc_hi)
+    # clamped for use only: a clamp in training has zero gradient wherever the prediction overshoots,
+    # and most rays sit at max range, so one epoch pushed every output past the top and froze the net
+    # (seen in a GPU run: the same training loss to 9 digits for 8 epochs)
+    return out if self.training else torch.clamp(out, self.enc_lo, self.enc_hi)
 
 
 def encoded_to_metres(encoded: torch.Tensor) -> torch.Tensor:
