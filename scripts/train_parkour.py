@@ -215,6 +215,8 @@ def _latest_checkpoint(run_dir: Path) -> Path:
 def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str, episodes: int, teacher_path) -> dict:
   """Student (latest checkpoint) and teacher (history latent) on eval worlds of the same seed and config
   (no curriculum) -> eval.json / eval.md, with the student-minus-teacher differences."""
+  import hashlib
+
   from parkoursafe.rl.distill import load_teacher
   from parkoursafe.rl.student import ParkourPolicy
 
@@ -245,8 +247,11 @@ def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str,
                  "each policy's reset times"}
   (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
   d = res["difference_student_minus_teacher"]
-  md = (format_markdown(dict(res_s, seed=EVAL_SEED), f"parkour student, {run_dir.name}") + "\n"
-        + format_markdown(dict(res_t, seed=EVAL_SEED), f"parkour teacher (history latent), {Path(teacher_info['path']).name}")
+  student_sha = hashlib.sha256(Path(ckpt).read_bytes()).hexdigest()
+  res["student_checkpoint_sha256"] = student_sha
+  md = (format_markdown(dict(res_s, seed=EVAL_SEED, policy_sha256=student_sha), f"parkour student, {run_dir.name}") + "\n"
+        + format_markdown(dict(res_t, seed=EVAL_SEED, policy_sha256=teacher_info.get("sha256", "")),
+                          f"parkour teacher (history latent), {Path(teacher_info['path']).name}")
         + f"\nstudent - teacher: waypoint fraction {100 * d['waypoint_fraction']:+.1f} pp, fall rate "
           f"{100 * d['fall_rate']:+.1f} pp, success rate {100 * d['success_rate']:+.1f} pp\n")
   (run_dir / "eval.md").write_text(md)

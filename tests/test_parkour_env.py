@@ -312,6 +312,12 @@ def test_evaluate_teacher_counts_per_kind_and_level():
   assert 0.0 <= res["waypoint_fraction"] < 0.2
   lo, hi = res["fall_rate_ci95"]
   assert lo == 0.0 and 0.2 < hi < 0.5  # Wilson interval of 0 falls in 8 episodes: [0, 0.324]
+  # every interval lies inside [0, 1] and holds its estimate (a normal interval on the waypoint
+  # fraction ran past 100 % in a GPU evaluation)
+  for s in [res, *per]:
+    for k in ("waypoint_fraction", "fall_rate", "success_rate"):
+      lo, hi = s[k + "_ci95"]
+      assert 0.0 <= lo <= s[k] + 1e-12 and s[k] - 1e-12 <= hi <= 1.0
 
 
 def test_state_dict_resumes_bit_exactly():

@@ -276,6 +276,10 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   assert res["difference_student_minus_teacher"]["fall_rate"] == pytest.approx(
     res["student"]["fall_rate"] - res["teacher"]["fall_rate"])
   assert (run_dir / "eval.json").exists() and "student - teacher" in (run_dir / "eval.md").read_text()
+  import hashlib
+
+  sha = hashlib.sha256(Path(res["student_checkpoint"]).read_bytes()).hexdigest()
+  assert res["student_checkpoint_sha256"] == sha and f"policy sha256 {sha[:12]}" in (run_dir / "eval.md").read_text()
 
 
 def test_student_needs_a_teacher_and_depth(configs, tmp_path):

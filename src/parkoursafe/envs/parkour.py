@@ -51,6 +51,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from parkoursafe.eval.metrics import bootstrap_mean_ci, wilson_interval
 from parkoursafe.config import bounded
 from parkoursafe.envs import parkour_rewards as P
 from parkoursafe.envs.avoid import AvoidObsConfig, avoid_policy_observation, depth_camera_state, load_depth_camera_state
@@ -581,15 +582,6 @@ class ParkourEnv(NavigationEnv):
 
 
 # ------------------------------------------------------------------------------------------ evaluation
-def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-  """95 % Wilson score interval of a rate k / n (as parkoursafe.eval.metrics; envs do not import eval)."""
-  p = k / n
-  denom = 1.0 + z * z / n
-  centre = (p + z * z / (2 * n)) / denom
-  half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-  return max(0.0, centre - half), min(1.0, centre + half)
-
-
 @torch.no_grad()  # not inference_mode: TorchScript policies and later in-place env updates need normal tensors
 def evaluate_teacher(env: ParkourEnv, policy, episodes: int, max_steps: int | None = None) -> dict:
   """Runs `policy` (TensorDict obs -> (N, 12) actions) on `env` from a fresh reset and reports, per
@@ -629,12 +621,12 @@ def evaluate_teacher(env: ParkourEnv, policy, episodes: int, max_steps: int | No
     n = len(d)
     if n == 0:
       return {"episodes": 0, "waypoint_fraction": float("nan"), "fall_rate": float("nan"), "success_rate": float("nan")}
-    wf = d[:, 2]
-    half = 1.959963984540054 * float(wf.std(ddof=1)) / math.sqrt(n) if n > 1 else float("nan")
-    return {"episodes": n, "waypoint_fraction": float(wf.mean()),
-            "waypoint_fraction_ci95": [float(wf.mean()) - half, float(wf.mean()) + half],
-            "fall_rate": float(d[:, 3].mean()), "fall_rate_ci95": list(_wilson(int(d[:, 3].sum()), n)),
-            "success_rate": float(d[:, 4].mean()), "success_rate_ci95": list(_wilson(int(d[:, 4].sum()), n))}
+    # bootstrap for the mean fraction: a normal interval runs past 0 and 100 % (seen in a GPU eval)
+    wf_mean, wf_lo, wf_hi = bootstrap_mean_ci(d[:, 2])
+    return {"episodes": n, "waypoint_fraction": wf_mean, "waypoint_fraction_ci95": [wf_lo, wf_hi],
+            "fall_rate": float(d[:, 3].mean()), "fall_rate_ci95": list(wilson_interval(int(d[:, 3].sum()), n)[1:]),
+            "success_rate": float(d[:, 4].mean()),
+            "success_rate_ci95": list(wilson_interval(int(d[:, 4].sum()), n)[1:])}
 
   by_terrain: dict[str, dict[int, dict]] = {}
   for k, name in enumerate(env.bank.kinds):
