@@ -230,3 +230,58 @@ def test_bad_inputs_fail_loudly(flat_sim):
     BatchedSim(SimConfig(), TerrainArrays.flat(K), num_worlds=0, device="cpu")
   with pytest.raises(ValueError, match="unknown device"):
     BatchedSim(SimConfig(), TerrainArrays.flat(K), num_worlds=1, device="tpu")
+
+
+def test_motor_torque_bounds_by_hand():
+  from parkoursafe.sim.reference import motor_torque_bounds
+
+  tau, v0 = np.full(4, 33.5), np.full(4, 21.0)
+  lo, hi = motor_torque_bounds(np.array([0.0, 10.5, -21.0, 30.0]), tau, v0)
+  # at rest: full effort both ways; at half the no-load speed: half the effort forwards, full braking;
+  # at -21 rad/s nothing more in the direction of motion; beyond the no-load speed only braking
+  assert hi.tolist() == pytest.approx([33.5, 16.75, 33.5, 0.0])
+  assert lo.tolist() == pytest.approx([-33.5, -33.5, 0.0, -33.5])
+  lo, hi = motor_torque_bounds(np.array([50.0]), np.array([33.5]), None)
+  assert (lo[0], hi[0]) == (-33.5, 33.5)
+
+
+@pytest.mark.parametrize("speed_limit", [True, False])
+def test_pd_torques_follow_the_motor_envelope_and_match_mujoco(speed_limit):
+  """Under violent actions the joints spin fast: the Warp torques stay inside the torque-speed
+  envelope (which binds), and one policy step from the same state matches CPU MuJoCo."""
+  import mujoco
+
+  from parkoursafe.robot.a1 import a1_limits
+  from parkoursafe.sim.config import PDConfig
+  from parkoursafe.sim.reference import motor_torque_bounds
+
+  cfg = SimConfig(pd=PDConfig(torque_speed_limit=speed_limit))
+  terrain = TerrainArrays.flat(K)
+  sim = BatchedSim(cfg, terrain, num_worlds=2, device="cpu")
+  ref = ReferenceWorld(cfg, terrain, 0)
+  lim = a1_limits()
+  gen = torch.Generator().manual_seed(0)
+  bound_by_speed, worst, worst_tau = 0, 0.0, 0.0
+  for t in range(40):
+    a = 4.0 * torch.sign(torch.randn(2, 12, generator=gen))  # bang-bang targets: full effort, high speed
+    q0, v0 = sim.world_state_numpy(0)
+    sim.step(a)
+    ref.data.qpos[:], ref.data.qvel[:] = q0, v0
+    ref.data.qacc_warmstart[:] = 0.0
+    mujoco.mj_forward(ref.model, ref.data)
+    for _ in range(cfg.physics.decimation):  # ReferenceWorld.step, keeping the last substep's torque
+      tau_ref = ref.pd(a[0].numpy().astype(np.float64))
+      ref.data.ctrl[ref.info.actuator_ids] = tau_ref
+      mujoco.mj_step(ref.model, ref.data)
+    q1, v1 = sim.world_state_numpy(0)
+    worst = max(worst, float(np.abs(v1 - ref.data.qvel).max()))
+    worst_tau = max(worst_tau, float(np.abs(sim.torques[0].numpy() - tau_ref).max()))
+    qd = v1[6:]
+    lo, hi = motor_torque_bounds(qd, lim.tau_max, lim.qd_max if speed_limit else None)
+    raw = cfg.pd.kp * (cfg.pd.action_scale * a[0].numpy() + ref.q_default - q1[7:]) - cfg.pd.kd * qd
+    bound_by_speed += int(((raw > hi + 1e-6) & (hi < lim.tau_max - 1e-6)).sum()
+                          + ((raw < lo - 1e-6) & (lo > -lim.tau_max + 1e-6)).sum())
+  assert worst < 1e-3, f"Warp and CPU MuJoCo differ by {worst} in one policy step"
+  assert worst_tau < 1e-2, f"Warp's PD torques differ from the reference's by {worst_tau} Nm"
+  if speed_limit:
+    assert bound_by_speed > 0, "the envelope never bound: the test does not exercise it"

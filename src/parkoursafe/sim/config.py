@@ -10,12 +10,18 @@ from parkoursafe.robot.a1 import RobotConfig
 
 @dataclasses.dataclass(frozen=True)
 class PDConfig:
-  """torque = Kp * kp_scale * (scale * a + q_default - q) - Kd * kd_scale * qd, clipped to effort limits."""
+  """torque = Kp * kp_scale * (scale * a + q_default - q) - Kd * kd_scale * qd, clipped to the motor's
+  bounds (sim.reference.motor_torque_bounds)."""
 
   kp: float = bounded(40.0, 0.0, 1000.0)
   kd: float = bounded(1.0, 0.0, 100.0)
   action_scale: float = bounded(0.25, 0.0, 10.0)
   clip_actions: float = bounded(100.0, 0.0, None)  # |a| clip before scaling (legged_gym convention)
+  # A DC motor's linear torque-speed curve: the torque in the driving direction falls to 0 at the
+  # URDF's velocity limit (21 rad/s), braking keeps the full effort. Off = Isaac Gym / legged_gym, the
+  # paper's physics. It is not what lets a trained avoid policy bound at 4-6 m/s: on, the same policy
+  # still ran 4.5 m/s (benchmarks/results/gait_fidelity_*; CPU MuJoCo reproduces that gait to 1e-6).
+  torque_speed_limit: bool = False
 
 
 @dataclasses.dataclass(frozen=True)

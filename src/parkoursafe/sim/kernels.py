@@ -23,6 +23,7 @@ def pd_torque(
   dof_adr: wp.array[int],
   actuator_id: wp.array[int],
   tau_max: wp.array[float],
+  qd_no_load: wp.array[float],
   kp_scale: wp.array2d[float],
   kd_scale: wp.array2d[float],
   kp: float,
@@ -40,7 +41,13 @@ def pd_torque(
   q = qpos[w, qpos_adr[j]]
   qd = qvel[w, dof_adr[j]]
   tau = kp * kp_scale[w, j] * (target - q) - kd * kd_scale[w, j] * qd
-  tau = wp.clamp(tau, -tau_max[j], tau_max[j])
+  hi = tau_max[j]
+  lo = -tau_max[j]
+  v0 = qd_no_load[j]
+  if v0 > 0.0:  # linear torque-speed envelope of a DC motor (see reference.motor_torque_bounds)
+    hi = tau_max[j] * wp.clamp(1.0 - qd / v0, 0.0, 1.0)
+    lo = -tau_max[j] * wp.clamp(1.0 + qd / v0, 0.0, 1.0)
+  tau = wp.clamp(tau, lo, hi)
   ctrl[w, actuator_id[j]] = tau
   torques[w, j] = tau
 

@@ -14,6 +14,17 @@ from parkoursafe.sim.config import SimConfig
 from parkoursafe.sim.scene import build_scene
 
 
+def motor_torque_bounds(qd: np.ndarray, tau_max: np.ndarray, qd_no_load: np.ndarray | None):
+  """(lower, upper) joint torque of a DC motor with a linear torque-speed curve: the torque in the
+  direction of motion falls from tau_max at rest to 0 at the no-load speed; against the motion
+  (braking) the full tau_max stays available. `qd_no_load` None: just +-tau_max."""
+  if qd_no_load is None:
+    return -tau_max, tau_max
+  upper = tau_max * np.clip(1.0 - qd / qd_no_load, 0.0, 1.0)
+  lower = -tau_max * np.clip(1.0 + qd / qd_no_load, 0.0, 1.0)
+  return lower, upper
+
+
 class ReferenceWorld:
   def __init__(self, cfg: SimConfig, terrain, index: int):
     """`terrain`: a TerrainArrays (or bank) holding the terrain to load; `index`: which one."""
@@ -23,7 +34,9 @@ class ReferenceWorld:
     self.model, self.info = build_scene(cfg, terrain.pos.shape[1], one)
     self.data = mujoco.MjData(self.model)
     self.q_default = default_joint_pos(cfg.robot)
-    self.tau_max = a1_limits().tau_max
+    limits = a1_limits()
+    self.tau_max = limits.tau_max
+    self.qd_no_load = limits.qd_max if cfg.pd.torque_speed_limit else None
     x, y, yaw = terrain.start[index]
     q = self.data.qpos
     q[0:3] = [x, y, float(terrain.start_height[index]) + cfg.reset.base_height]
@@ -37,7 +50,7 @@ class ReferenceWorld:
     q = self.data.qpos[self.info.joint_qpos_adr]
     qd = self.data.qvel[self.info.joint_dof_adr]
     tau = p.kp * (p.action_scale * a + self.q_default - q) - p.kd * qd
-    return np.clip(tau, -self.tau_max, self.tau_max)
+    return np.clip(tau, *motor_torque_bounds(qd, self.tau_max, self.qd_no_load))
 
   def step(self, action: np.ndarray | None = None) -> None:
     """One policy step: decimation x (PD + mj_step)."""

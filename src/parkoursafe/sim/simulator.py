@@ -121,6 +121,8 @@ class BatchedSim:
     self.kd_scale_wp = wp.ones((n, 12), **f32)
     self.q_default = wp.array(default_joint_pos(self.cfg.robot), **f32)
     self.tau_max = wp.array(self.limits.tau_max, **f32)
+    # 0 = no torque-speed envelope (torque clipped to the effort limit only)
+    self.qd_no_load = wp.array(self.limits.qd_max if self.cfg.pd.torque_speed_limit else np.zeros(12), **f32)
     self.qpos_adr = wp.array(info.joint_qpos_adr, dtype=int)
     self.dof_adr = wp.array(info.joint_dof_adr, dtype=int)
     self.actuator_id = wp.array(info.actuator_ids, dtype=int)
@@ -237,7 +239,7 @@ class BatchedSim:
       wp.launch(
         kernels.pd_torque, dim=(n, 12),
         inputs=[self.actions, self.q_default, self.qpos_adr, self.dof_adr, self.actuator_id, self.tau_max,
-                self.kp_scale_wp, self.kd_scale_wp, pd.kp, pd.kd, pd.action_scale, pd.clip_actions,
+                self.qd_no_load, self.kp_scale_wp, self.kd_scale_wp, pd.kp, pd.kd, pd.action_scale, pd.clip_actions,
                 self.d.qpos, self.d.qvel],
         outputs=[self.d.ctrl, self.torques_wp],
       )
