@@ -18,7 +18,7 @@ import yaml
 from tensordict import TensorDict
 
 ROOT = Path(__file__).resolve().parents[1]
-AVOID = ROOT / "assets" / "policies" / "avoid_cpu64_untrained" / "policy.pt"
+AVOID = ROOT / "assets" / "policies" / "avoid" / "policy.pt"
 
 
 @pytest.fixture(autouse=True, scope="module")

@@ -43,6 +43,10 @@ def test_eq14_agile_and_direction():
   # 2.25 m/s forward in the right direction -> 0.5; wrong direction -> 0; at the goal -> 1; backwards -> 0
   r = R.agile_reward(t(2.25, 2.25, 0.0, -1.0), torch.tensor([True, False, False, True]), t(3.0, 3.0, 0.2, 3.0), 4.5, 0.5)
   assert r.tolist() == pytest.approx([0.5, 0.0, 1.0, 0.0])
+  # faster than v_max: capped at the value of standing on the goal (1), or 6.3 / 4.5 = 1.4 uncapped
+  fast = (t(6.3, 6.3), torch.tensor([True, True]), t(3.0, 0.2), 4.5, 0.5)
+  assert R.agile_reward(*fast).tolist() == pytest.approx([1.0, 1.0])
+  assert R.agile_reward(*fast, cap=False).tolist() == pytest.approx([1.4, 1.4])
 
 
 def test_stall():

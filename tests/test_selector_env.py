@@ -34,7 +34,7 @@ from parkoursafe.selector.train import load_predictor
 from parkoursafe.terrain.config import ObstacleTrackConfig, TerrainBankConfig, TerrainConfig
 
 ROOT = Path(__file__).resolve().parents[1]
-AVOID = ROOT / "assets" / "policies" / "avoid_cpu64_untrained" / "policy.pt"
+AVOID = ROOT / "assets" / "policies" / "avoid" / "policy.pt"
 N = 4
 STUDENT = dict(conv_channels=(4, 8, 8), latent_dim=8, gru_hidden=16, mlp_dims=(32,))
 

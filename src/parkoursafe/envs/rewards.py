@@ -61,9 +61,16 @@ def correct_direction(heading_to_goal_error: torch.Tensor, max_angle_rad: float)
   return heading_to_goal_error.abs() < max_angle_rad
 
 
-def agile_reward(v_x, correct_dir, d_goal, v_max: float, sigma_tight: float):
-  """Eq. 14: max{ReLU(v_x / v_max) * 1(correct direction), 1(d_goal < sigma_tight)}."""
-  return torch.maximum(torch.relu(v_x / v_max) * correct_dir.float(), (d_goal < sigma_tight).float())
+def agile_reward(v_x, correct_dir, d_goal, v_max: float, sigma_tight: float, cap: bool = True):
+  """Eq. 14: max{ReLU(v_x / v_max) * 1(correct direction), 1(d_goal < sigma_tight)}.
+
+  `cap` clips v_x / v_max at 1. The paper takes v_max as a speed the robot cannot reach, so the
+  clip changes nothing where that holds. Our A1 in MuJoCo bounds at 4-6 m/s, though, and then
+  running past the goal pays more than the 1 for standing on it: a GPU-trained policy learned to do
+  exactly that (assets/policies/avoid/README.md)."""
+  speed = torch.relu(v_x / v_max)
+  speed = speed.clamp_max(1.0) if cap else speed
+  return torch.maximum(speed * correct_dir.float(), (d_goal < sigma_tight).float())
 
 
 def stall_reward(lin_speed_xy, yaw_rate, correct_dir, d_goal, sigma_soft: float, lin_eps: float, ang_eps: float):
@@ -193,6 +200,7 @@ class AvoidRewardConfig:
   window_stand: float = bounded(1.0, 1e-3, None)  # T_r,stand (paper: 1 s)
   heading_only_near_goal: bool = True
   v_max: float = bounded(4.5, 1e-3, None)  # m/s, unreachable upper bound of v_x
+  agile_cap: bool = True  # clip v_x / v_max at 1 in Eq. 14 (see agile_reward); false = Eq. 14 as printed
   correct_direction_deg: float = bounded(150.0, 0.0, 180.0)
   static_lin_vel: float = bounded(0.1, 0.0, None)
   static_yaw_rate: float = bounded(0.1, 0.0, None)

@@ -1,0 +1,37 @@
+"""The checkpoints the README's main job (scripts/evaluate.py with no arguments) uses: every path of
+configs/eval/default.yaml exists and loads through the same loader the evaluation uses, with the input
+and output sizes the environments give and expect."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+import yaml
+
+from parkoursafe.rl.depth2ray import load_depth2ray
+from parkoursafe.rl.student import ParkourPolicy
+from parkoursafe.selector.train import load_predictor
+
+ROOT = Path(__file__).resolve().parents[1]
+CKPT = yaml.safe_load((ROOT / "configs" / "eval" / "default.yaml").read_text())["checkpoints"]
+
+
+def test_shipped_avoid_policy_maps_the_57d_observation_to_12_actions():
+  policy = torch.jit.load(str(ROOT / CKPT["avoid"]), map_location="cpu")
+  out = policy(torch.zeros(3, 57))
+  assert out.shape == (3, 12) and torch.isfinite(out).all()
+
+
+def test_shipped_student_depth2ray_and_selector_load():
+  student = ParkourPolicy.load(ROOT / CKPT["parkour"])
+  assert student is not None
+  d2r = load_depth2ray(ROOT / CKPT["depth2ray"])
+  rays = d2r(torch.zeros(2, d2r.cfg.depth_height, d2r.cfg.depth_width))
+  assert rays.shape == (2, d2r.cfg.num_rays) and torch.isfinite(rays).all()
+  assert not d2r.training  # the loader hands out the eval-mode (clamped) net
+  model, theta, rec = load_predictor(ROOT / CKPT["selector"] / "predictor.pt")
+  # the directory name is the cell (model_n<history>_<input>) the evaluation reports it as
+  assert Path(CKPT["selector"]).name == f"{rec['model']}_n{rec['history']}_{rec['input']}"
+  assert rec["feature_dim"] == 32 and theta == theta  # the student's 32-D depth latent; theta not NaN
+  assert not model.training
