@@ -1,5 +1,8 @@
 # Sourced by the device job scripts: the staged wheels, our sources, the A1 URDF carried in .devassets.
-export PYTHONPATH=/tmp/site:$PWD/src PYTHONUNBUFFERED=1 PARKOURSAFE_A1_URDF=$PWD/.devassets/a1.urdf
+# The URDF is copied out of the tree once: a later call that does not carry .devassets removes it
+# from the working copy, and a detached job (pipeline.sh) still running then lost its robot model.
+[ -f "$PWD/.devassets/a1.urdf" ] && cp -n "$PWD/.devassets/a1.urdf" /tmp/a1.urdf
+export PYTHONPATH=/tmp/site:$PWD/src PYTHONUNBUFFERED=1 PARKOURSAFE_A1_URDF=/tmp/a1.urdf
 export OUT=${OUT:-/tmp/out} RUNS=${RUNS:-/tmp/runs}
 mkdir -p "$OUT" "$RUNS"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/card.txt" 2>/dev/null || true
