@@ -12,11 +12,18 @@ stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 stage start
 timeout "${BENCH_S:-420}" python benchmarks/sensors_throughput.py --device cuda --worlds 4096 \
   --out "$OUT/sensors_throughput_gpu.json" > "$OUT/sensors.log" 2>&1 &
+# AVOID_INIT=<checkpoint>: also continue that avoid checkpoint (e.g. one carried in .devckpt) under the
+# current reward, as run avoid_resumed
+resumed=()
+if [ -n "${AVOID_INIT:-}" ]; then
+  mkdir -p "$RUNS/avoid/avoid_resumed" && cp "$AVOID_INIT" "$RUNS/avoid/avoid_resumed/"
+  resumed=(avoid:configs/train_avoid_penalty_curriculum_std05.yaml:avoid_resumed:resume)
+fi
 AVOID_EVAL=${AVOID_EVAL:-512} TEACHER_EVAL=${TEACHER_EVAL:-600} NO_TAR=1 bash scripts/device/train.sh "${TRAIN_MIN:-9}" \
   teacher:configs/train_parkour_teacher.yaml:teacher_v1 \
   avoid:configs/train_avoid_penalty_curriculum.yaml:avoid_pc \
   avoid:configs/train_avoid_penalty_curriculum_std05.yaml:avoid_pc05 \
-  avoid:configs/train_avoid_paper_curriculum.yaml:avoid_paper > "$OUT/train_stage.log" 2>&1
+  avoid:configs/train_avoid_paper_curriculum.yaml:avoid_paper "${resumed[@]}" > "$OUT/train_stage.log" 2>&1
 stage "trainings done"
 best=$(python - <<'PY'
 import json, pathlib
