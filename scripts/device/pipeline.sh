@@ -16,7 +16,7 @@ timeout "${BENCH_S:-420}" python benchmarks/sensors_throughput.py --device cuda 
 # current reward, as run avoid_resumed
 resumed=()
 if [ -n "${AVOID_INIT:-}" ]; then
-  mkdir -p "$RUNS/avoid/avoid_resumed" && cp "$AVOID_INIT" "$RUNS/avoid/avoid_resumed/"
+  mkdir -p "$RUNS/avoid/avoid_resumed" && cp "$AVOID_INIT" "$RUNS/avoid/avoid_resumed/model_${AVOID_INIT##*model_}"
   resumed=(avoid:configs/train_avoid_penalty_curriculum_std05.yaml:avoid_resumed:resume)
 fi
 AVOID_EVAL=${AVOID_EVAL:-512} TEACHER_EVAL=${TEACHER_EVAL:-600} NO_TAR=1 bash scripts/device/train.sh "${TRAIN_MIN:-9}" \
