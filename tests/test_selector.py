@@ -215,3 +215,14 @@ def test_cells():
       parse_cell(bad)
   cells = grid_cells(GridConfig())
   assert len(cells) == 18 and len({c.name for c in cells}) == 18
+
+
+def test_results_table_names_the_criterion_even_if_the_first_cell_stopped(tmp_path):
+  from parkoursafe.selector.train import write_results
+
+  cells = [{"name": "lstm_n10_depth_image", "status": "stopped", "cell": {"model": "lstm", "n": 10, "input": "depth_image"}},
+           {"name": "lstm_n10_ray", "status": "done", "criterion": "balanced_accuracy", "epochs": 3,
+            "cell": {"model": "lstm", "n": 10, "input": "ray"}, "val_mse": 1e-3, "val_mse_constant": 2e-3, "theta": 0.1,
+            "balanced_accuracy": 0.7, "accuracy": 0.8, "parkour_fraction": 0.5, "train_samples": 10, "val_samples": 5}]
+  write_results(cells, tmp_path, {"path": "d", "episodes": 2, "val_episodes": 1, "horizon": 5})
+  assert "theta by balanced_accuracy" in (tmp_path / "results.md").read_text()

@@ -245,7 +245,8 @@ def write_results(results: list[dict], run_dir: Path, meta: dict) -> None:
   (run_dir / "results.json").write_text(json.dumps({"dataset": meta, "cells": results}, indent=2, default=str))
   head = ("| model | n | input | status | epochs | val MSE | const. MSE | theta | bal. acc. | acc. | parkour frac. |"
           " train / val samples |")
-  criterion = results[0].get("criterion", "-") if results else "-"
+  # from a trained cell: a cell stopped by the time budget before training has no criterion
+  criterion = next((r["criterion"] for r in results if r.get("criterion")), "-")
   lines = [f"# Selector predictors (validation episodes; theta by {criterion})",
            "", f"Dataset: {meta.get('path', '?')}, {meta.get('episodes', '?')} episodes "
            f"({meta.get('val_episodes', '?')} validation), horizon m = {meta.get('horizon', '?')}.", "", head,
