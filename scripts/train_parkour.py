@@ -43,6 +43,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -309,6 +310,7 @@ def train_depth2ray(args) -> dict:
   if rank == 0:
     snapshot_config(run_dir, args.config, cfg)
   torch.manual_seed(cfg.train.seed)
+  t_start = time.monotonic()
   # under torchrun every rank collects its share of the samples on its own worlds and keeps its own file
   data_path = run_dir / ("dataset.pt" if world == 1 else f"dataset_rank{rank}of{world}.pt")
   log = print if rank == 0 else (lambda *a, **k: None)
@@ -321,8 +323,11 @@ def train_depth2ray(args) -> dict:
     log(f"reusing {len(data['rays'])} samples of {data_path}", flush=True)
   else:
     env = AvoidEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
+    # --max-minutes bounds the whole phase: at most half of it for collection, the rest for training
+    budget = None if args.max_minutes is None else 30.0 * args.max_minutes
     data = collect_depth_rays(env, -(-cfg.data.num_samples // world), m.frames, policy=policy,
-                              seed=cfg.train.seed + 1000 * rank, action_scale=cfg.data.random_action_scale)
+                              seed=cfg.train.seed + 1000 * rank, action_scale=cfg.data.random_action_scale,
+                              max_seconds=budget, log=log)
     data["actions"] = "avoid policy " + args.avoid_policy if policy is not None else "smooth random actions"
     data["num_envs"] = env.num_envs
     torch.save(data, data_path)
@@ -336,7 +341,8 @@ def train_depth2ray(args) -> dict:
   distributed.broadcast_module(model)
   fit = fit_depth2ray(model, (data["depth"][tr], data["rays"][tr]), (data["depth"][va], data["rays"][va]),
                       args.iterations or cfg.train.epochs, cfg.train.batch_size, cfg.train.learning_rate,
-                      device=device, seed=cfg.train.seed, max_minutes=args.max_minutes, log=log)
+                      device=device, seed=cfg.train.seed, log=log,
+                      max_minutes=None if args.max_minutes is None else max(args.max_minutes - (time.monotonic() - t_start) / 60, 0.0))
   errors = ray_errors_m(model, data["depth"][va], data["rays"][va], device=device)
   base = mean_rays_baseline_mae(data["rays"][tr], data["rays"][va], device=device)
   counts = distributed.all_reduce_sum(torch.tensor([int(tr.sum()), int(va.sum())], device=device)).tolist()

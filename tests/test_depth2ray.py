@@ -114,6 +114,13 @@ def test_depth2ray_phase_end_to_end(tmp_path):
                                                         - ev["privileged_rays"]["success_rate"][0])
   assert "depth - privileged" in (run_dir / "avoid_depth_eval.md").read_text()
 
+  # --max-minutes bounds the whole phase: with no time left, collection keeps what one refresh gave
+  # (one sample per world) instead of the 10000 asked for, and training stops after one epoch
+  cfg["data"]["num_samples"] = 10000
+  path.write_text(yaml.safe_dump(cfg))
+  quick = mod.main(common + ["--name", "d2r_budget", "--max-minutes", "0"])
+  assert quick["train_samples"] + quick["val_samples"] == 4 and len(quick["history"]) == 1
+
 
 def test_overshooting_predictions_still_learn():
   """Most rays sit at max range: a net whose outputs start above the encoded range must still get

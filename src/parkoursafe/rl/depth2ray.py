@@ -163,12 +163,18 @@ class DepthRays:
 # ------------------------------------------------------------------------------------------ data
 @torch.no_grad()
 def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed: int = 0,
-                       action_scale: float = 0.3, max_steps: int | None = None) -> dict[str, torch.Tensor]:
+                       action_scale: float = 0.3, max_steps: int | None = None, max_seconds: float | None = None,
+                       log=None) -> dict[str, torch.Tensor]:
   """Steps `env` (AvoidEnv with obs.use_depth) until `num_samples` samples; one sample per world at
   every refresh step. Actions: `policy(obs["policy"])` if given, else smooth random actions
   (an AR(1) process, std `action_scale`). Host copies once per refresh (float16 frames).
+  `max_seconds`: stop early, with what has been collected, once this wall-clock budget is spent
+  (a CPU run of a few worlds would otherwise collect for hours); `log` gets progress lines.
 
   Returns depth (S, K, H, W) float16, rays (S, R) encoded float32, world (S,), episode (S,) long."""
+  import time
+
+  t0, next_report = time.monotonic(), num_samples // 10
   if env.depth_camera is None:
     raise ValueError("collect_depth_rays needs an env with obs.use_depth: true")
   gen = torch.Generator(device=env.device).manual_seed(seed)
@@ -199,6 +205,14 @@ def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed
       out["world"].append(world.cpu())
       out["episode"].append(episode.cpu())
       got += n
+      if log is not None and got >= next_report and got < num_samples:
+        log(f"[depth2ray data] {got}/{num_samples} samples, {time.monotonic() - t0:.0f} s", flush=True)
+        next_report += num_samples // 10
+      if max_seconds is not None and got < num_samples and time.monotonic() - t0 > max_seconds:
+        if log is not None:
+          log(f"[depth2ray data] time budget of {max_seconds:.0f} s spent: keeping {got} of {num_samples} samples",
+              flush=True)
+        break
   data = {k: torch.cat(v)[:num_samples] for k, v in out.items()}
   if not torch.isfinite(data["depth"].float()).all() or not torch.isfinite(data["rays"]).all():
     raise FloatingPointError("non-finite depth frames or rays in the collected Depth2Ray data")
