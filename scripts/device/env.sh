@@ -3,6 +3,10 @@
 # from the working copy, and a detached job (pipeline.sh) still running then lost its robot model.
 [ -f "$PWD/.devassets/a1.urdf" ] && cp -n "$PWD/.devassets/a1.urdf" /tmp/a1.urdf
 export PYTHONPATH=/tmp/site:$PWD/src PYTHONUNBUFFERED=1 PARKOURSAFE_A1_URDF=/tmp/a1.urdf
+# PyOpenGL for MuJoCo's EGL renderer (the rollout videos), when its wheel is carried in .whl
+if ls .whl/pyopengl-*.whl >/dev/null 2>&1 && [ ! -d /tmp/site/OpenGL ]; then
+  python3 -m pip install -q --no-index --no-deps --no-compile --target /tmp/site .whl/pyopengl-*.whl
+fi
 export OUT=${OUT:-/tmp/out} RUNS=${RUNS:-/tmp/runs}
 mkdir -p "$OUT" "$RUNS"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/card.txt" 2>/dev/null || true

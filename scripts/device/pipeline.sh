@@ -40,7 +40,7 @@ stage "sensors benchmark done"
 STUDENT_EVAL=${STUDENT_EVAL:-512} D2R_EVAL=${D2R_EVAL:-512} bash scripts/device/student_d2r.sh "${STUDENT_MIN:-3}" \
   "${D2R_MIN:-2.5}" teacher_v1 "$best" > "$OUT/student_stage.log" 2>&1
 stage "student + depth2ray done"
-SEL_EXTRA=${SEL_EXTRA:---num-envs 1024 --steps 400} EVAL1_S=${EVAL1_S:-150} EVAL2_S=${EVAL2_S:-60} \
+SEL_EXTRA=${SEL_EXTRA:---num-envs 1024 --steps 400} EVAL1_S=${EVAL1_S:-150} EVAL2_S=${EVAL2_S:-180} \
   GRID_EPISODES=${GRID_EPISODES:-256} bash scripts/device/selector_eval.sh "${SEL_MIN:-1.5}" "$best" > "$OUT/selector_stage.log" 2>&1
 stage "selector + evaluation done"
 touch "$OUT/DONE"
