@@ -2,7 +2,7 @@
 # The whole GPU pipeline as ONE detached job (start it with `setsid nohup ... &`): it outlives the
 # device call that starts it and runs on while later calls watch it (scripts/device/watch.sh), so no
 # stage pays a restart. Stages: sensor benchmark (beside the trainings), the parkour teacher and
-# three avoid-reward variants side by side, the best avoid run (eval success, then progress) feeds
+# three avoid-reward variants side by side, the best avoid run (eval success, then ending nearest the goal) feeds
 # Depth2Ray, the depth student, the selector grid and the full evaluation.
 # usage: TRAIN_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. bash scripts/device/pipeline.sh
 set -u
@@ -30,7 +30,10 @@ import json, pathlib
 runs = []
 for p in pathlib.Path("/tmp/runs/avoid").glob("*/eval.json"):
   e = json.loads(p.read_text())
-  runs.append((e["success_rate"][0], e["mean_progress_m"][0], p.parent.name))
+  # ties on success go to the run that ends nearest the goal's distance, not the farthest (a policy
+  # running past the goal has the most progress)
+  goal = json.loads((p.parent / "config_resolved.json").read_text())["env"]["terrain"]["terrain"]["obstacle_track"]["goal_x"]
+  runs.append((e["success_rate"][0], -abs(e["mean_progress_m"][0] - goal), p.parent.name))
 print(max(runs)[2] if runs else "avoid_pc")
 PY
 )
