@@ -20,9 +20,10 @@ from typing import Any
 from parkoursafe.config import load
 from parkoursafe.config import bounded
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
-from parkoursafe.eval.avoid_eval import collect_episodes, file_sha256, format_markdown, summarize, write_episodes_csv
+from parkoursafe.eval.avoid_eval import collect_episodes, format_markdown, summarize, write_episodes_csv
 from parkoursafe.eval.plots import plot_curves, read_scalars
 from parkoursafe.rl import PPOLagrangianRunner
+from parkoursafe.rl.checkpoint import file_sha256
 from parkoursafe.sim.simulator import resolve_device
 from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device,
                                      resume_and_learn, run_folder, snapshot_config)

@@ -50,6 +50,7 @@ from typing import Any
 from parkoursafe.config import bounded, load
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
 from parkoursafe.envs.parkour import PROPRIO_SLICES, ParkourEnv, ParkourEnvConfig, evaluate_teacher
+from parkoursafe.rl.checkpoint import file_sha256
 from parkoursafe.rl.depth2ray import Depth2RayConfig
 from parkoursafe.rl.distill import DistillConfig
 from parkoursafe.rl.parkour_runner import ROARunner
@@ -103,8 +104,6 @@ def train_teacher(args) -> dict:
 
 def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episodes: int) -> dict:
   """The exported (history-latent) teacher on fresh worlds, no curriculum -> eval.json / eval.md."""
-  import hashlib
-
   import torch
 
   policy_path = run_dir / "exported" / "policy.pt"
@@ -116,7 +115,7 @@ def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episode
                                 curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False))
   env = ParkourEnv(env_cfg, device=device)
   res = evaluate_teacher(env, lambda obs: policy(torch.cat([obs[g] for g in groups], dim=1)), episodes)
-  res.update(policy=str(policy_path), policy_sha256=hashlib.sha256(policy_path.read_bytes()).hexdigest(),
+  res.update(policy=str(policy_path), policy_sha256=file_sha256(policy_path),
              seed=EVAL_SEED, device=device, num_envs=env.num_envs)
   (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
   md = format_markdown(res, f"parkour teacher, {run_dir.name}")
@@ -216,8 +215,6 @@ def _latest_checkpoint(run_dir: Path) -> Path:
 def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str, episodes: int, teacher_path) -> dict:
   """Student (latest checkpoint) and teacher (history latent) on eval worlds of the same seed and config
   (no curriculum) -> eval.json / eval.md, with the student-minus-teacher differences."""
-  import hashlib
-
   from parkoursafe.rl.distill import load_teacher
   from parkoursafe.rl.student import ParkourPolicy
 
@@ -248,7 +245,7 @@ def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str,
                  "each policy's reset times"}
   (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
   d = res["difference_student_minus_teacher"]
-  student_sha = hashlib.sha256(Path(ckpt).read_bytes()).hexdigest()
+  student_sha = file_sha256(ckpt)
   res["student_checkpoint_sha256"] = student_sha
   md = (format_markdown(dict(res_s, seed=EVAL_SEED, policy_sha256=student_sha), f"parkour student, {run_dir.name}") + "\n"
         + format_markdown(dict(res_t, seed=EVAL_SEED, policy_sha256=teacher_info.get("sha256", "")),
@@ -368,7 +365,7 @@ def evaluate_avoid_from_depth(run_dir: Path, cfg: TrainDepth2RayConfig, device: 
   avoid_depth_eval.json / .md: success rates with Wilson CIs and their difference."""
   import torch
 
-  from parkoursafe.eval.avoid_eval import collect_episodes, file_sha256, summarize
+  from parkoursafe.eval.avoid_eval import collect_episodes, summarize
   from parkoursafe.eval.avoid_eval import format_markdown as avoid_markdown
   from parkoursafe.rl.depth2ray import DepthRays, load_depth2ray
 

@@ -242,3 +242,13 @@ def test_progress_line_tensorboard_and_export(tmp_path, capsys):
   assert torch.allclose(expected, got, atol=1e-6)
   assert summary.exported["onnx"].is_file() and summary.exported["onnx"].stat().st_size > 0
   assert not list((tmp_path / "exported").glob("*.tmp"))
+
+
+def test_file_sha256_matches_hashlib_across_blocks(tmp_path):
+  import hashlib
+
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  data = bytes(range(256)) * 5000  # 1.2 MiB: more than one 1 MiB block
+  (tmp_path / "f.bin").write_bytes(data)
+  assert file_sha256(tmp_path / "f.bin") == hashlib.sha256(data).hexdigest()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
@@ -10,10 +9,6 @@ import numpy as np
 import torch
 
 from parkoursafe.eval.metrics import bootstrap_mean_ci, wilson_interval
-
-
-def file_sha256(path: str | Path) -> str:
-  return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 @torch.no_grad()

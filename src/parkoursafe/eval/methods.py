@@ -10,7 +10,6 @@ checkpoint, a module not written yet), which the evaluation prints as "not avail
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 from typing import Protocol
 
@@ -18,6 +17,7 @@ import torch
 from tensordict import TensorDict
 
 from parkoursafe.eval.config import CheckpointsConfig, resolve
+from parkoursafe.rl.checkpoint import file_sha256
 
 PARKOUR, AVOID = 0, 1
 
@@ -33,14 +33,6 @@ class NavigationMethod(Protocol):
   def reset(self, mask: torch.Tensor) -> None: ...
 
   def act(self, obs: TensorDict) -> torch.Tensor: ...
-
-
-def file_sha256(path: str | Path) -> str:
-  h = hashlib.sha256()
-  with open(path, "rb") as f:
-    for chunk in iter(lambda: f.read(1 << 20), b""):
-      h.update(chunk)
-  return h.hexdigest()
 
 
 def checkpoint_file(path: str, what: str, hint: str) -> Path:

@@ -5,6 +5,7 @@
 * :func:`load_checkpoint` reads with ``torch.load(weights_only=True)`` (checkpoints hold only
   tensors and plain Python data, so nothing executes on load) and raises :class:`CheckpointError`
   with the path and the reason for a missing, unreadable, foreign or old-format file.
+* :func:`file_sha256` is the one file hash of the project's evaluation and provenance records.
 * :func:`capture_rng_state` / :func:`restore_rng_state` cover torch (CPU and every CUDA device),
   NumPy's global generator and Python's ``random``.
 """
@@ -32,7 +33,19 @@ __all__ = [
   "restore_rng_state",
   "plain",
   "find_latest_checkpoint",
+  "file_sha256",
 ]
+
+def file_sha256(path: str | os.PathLike) -> str:
+  """Hex sha256 of a file (checkpoints and exports are hashed into every evaluation record), read in 1 MiB blocks."""
+  import hashlib
+
+  h = hashlib.sha256()
+  with open(path, "rb") as f:
+    for block in iter(lambda: f.read(1 << 20), b""):
+      h.update(block)
+  return h.hexdigest()
+
 
 CHECKPOINT_FORMAT = "parkoursafe.ppo_lagrangian"
 CHECKPOINT_VERSION = 1

@@ -30,7 +30,6 @@ rank 0's alone, so every rank restarts its worlds from its own seed instead (as 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 import os
 import time
@@ -40,7 +39,7 @@ import torch
 
 from parkoursafe.config import bounded, choice, from_dict, to_dict
 from parkoursafe.rl import distributed
-from parkoursafe.rl.checkpoint import CheckpointError, atomic_save, capture_rng_state, restore_rng_state
+from parkoursafe.rl.checkpoint import CheckpointError, atomic_save, capture_rng_state, file_sha256, restore_rng_state
 from parkoursafe.rl.runner import LearnSummary, NonFiniteError, seed_everything
 from parkoursafe.rl.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor, StudentConfig,
                                     distillation_loss, export_student, load_student_checkpoint)
@@ -85,7 +84,7 @@ def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module,
   actor = actor.to(device).eval()
   for q in actor.parameters():
     q.requires_grad_(False)
-  return actor, {"path": str(p), "sha256": hashlib.sha256(p.read_bytes()).hexdigest(), "iter": int(data["iter"])}
+  return actor, {"path": str(p), "sha256": file_sha256(p), "iter": int(data["iter"])}
 
 
 class DistillRunner:

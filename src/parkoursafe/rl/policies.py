@@ -9,20 +9,13 @@ clear; a recurrent export is refused because rsl-rl's TorchScript exporters rese
 
 from __future__ import annotations
 
-import hashlib
 import os
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 
-
-def file_sha256(path: str | os.PathLike) -> str:
-  h = hashlib.sha256()
-  with open(path, "rb") as f:
-    for block in iter(lambda: f.read(1 << 20), b""):
-      h.update(block)
-  return h.hexdigest()
+from parkoursafe.rl.checkpoint import file_sha256
 
 
 class AvoidPolicy:

@@ -280,7 +280,7 @@ def load_dataset(folder: str | os.PathLike) -> SelectorData:
 
 def collection_metadata(cfg, seed: int, files: dict[str, str | None], wall_s: float) -> dict:
   """The provenance block of metadata.json: config, seed, and the sha256 of every policy file used."""
-  from parkoursafe.rl.policies import file_sha256
+  from parkoursafe.rl.checkpoint import file_sha256
 
   hashes = {}
   for role, path in files.items():
