@@ -269,10 +269,7 @@ def test_pd_torques_follow_the_motor_envelope_and_match_mujoco(speed_limit):
     ref.data.qpos[:], ref.data.qvel[:] = q0, v0
     ref.data.qacc_warmstart[:] = 0.0
     mujoco.mj_forward(ref.model, ref.data)
-    for _ in range(cfg.physics.decimation):  # ReferenceWorld.step, keeping the last substep's torque
-      tau_ref = ref.pd(a[0].numpy().astype(np.float64))
-      ref.data.ctrl[ref.info.actuator_ids] = tau_ref
-      mujoco.mj_step(ref.model, ref.data)
+    tau_ref = ref.step(a[0].numpy().astype(np.float64))
     q1, v1 = sim.world_state_numpy(0)
     worst = max(worst, float(np.abs(v1 - ref.data.qvel).max()))
     worst_tau = max(worst_tau, float(np.abs(sim.torques[0].numpy() - tau_ref).max()))

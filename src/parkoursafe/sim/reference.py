@@ -52,12 +52,15 @@ class ReferenceWorld:
     tau = p.kp * (p.action_scale * a + self.q_default - q) - p.kd * qd
     return np.clip(tau, *motor_torque_bounds(qd, self.tau_max, self.qd_no_load))
 
-  def step(self, action: np.ndarray | None = None) -> None:
-    """One policy step: decimation x (PD + mj_step)."""
+  def step(self, action: np.ndarray | None = None) -> np.ndarray:
+    """One policy step: decimation x (PD + mj_step). Returns the last substep's torques (as
+    BatchedSim.torques holds them)."""
     action = np.zeros(12) if action is None else np.asarray(action, dtype=np.float64)
     for _ in range(self.cfg.physics.decimation):
-      self.data.ctrl[self.info.actuator_ids] = self.pd(action)
+      tau = self.pd(action)
+      self.data.ctrl[self.info.actuator_ids] = tau
       mujoco.mj_step(self.model, self.data)
+    return tau
 
   def touching_bodies(self) -> set[str]:
     """Names of robot bodies in contact with terrain geoms."""
