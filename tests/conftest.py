@@ -5,3 +5,16 @@ os.environ.setdefault("WARP_CACHE_PATH", os.path.expanduser("~/.cache/warp"))
 import warp as wp  # noqa: E402
 
 wp.config.quiet = True
+
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+  """Tiny networks: one intra-op thread is much faster on a shared 2-core CPU. Opt in per module with
+  ``pytestmark = pytest.mark.usefixtures("one_torch_thread")``; the old count comes back afterwards."""
+  n = torch.get_num_threads()
+  torch.set_num_threads(1)
+  yield
+  torch.set_num_threads(n)

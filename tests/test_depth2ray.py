@@ -4,10 +4,8 @@ the depth camera, trains, reports per-ray errors in metres, drives AvoidEnv with
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
 from pathlib import Path
 
 import pytest
@@ -18,15 +16,12 @@ from parkoursafe.rl.depth2ray import (Depth2Ray, Depth2RayConfig, FrameHistory, 
                                       ray_errors_m, save_depth2ray, split_by_world)
 from parkoursafe.sensors.rays import encode_ray_distances
 
+import testlib
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-  n = torch.get_num_threads()
-  torch.set_num_threads(1)
-  yield
-  torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_shapes_range_and_encoding_round_trip(tmp_path):
@@ -74,11 +69,7 @@ def test_frame_history_and_split():
 
 
 def load_script():
-  spec = importlib.util.spec_from_file_location("train_parkour", ROOT / "scripts" / "train_parkour.py")
-  mod = importlib.util.module_from_spec(spec)
-  sys.modules["train_parkour"] = mod
-  spec.loader.exec_module(mod)
-  return mod
+  return testlib.load_script("train_parkour")
 
 
 def test_depth2ray_phase_end_to_end(tmp_path):

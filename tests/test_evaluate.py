@@ -5,8 +5,6 @@ deterministic-config check, method names, tables, the APNG writer and the bar ch
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +19,8 @@ from parkoursafe.eval.navigation import episode_schedule
 from parkoursafe.eval.plots import bar_chart_ci
 from parkoursafe.eval.video import apng_frame_count, write_apng
 from parkoursafe.sensors.viz import read_png
+
+import testlib
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -98,10 +98,7 @@ def test_method_names_and_checkpoint_paths():
   ck = CheckpointsConfig(selector="a/best", selector_grid="sel/{model}_n{n}_{input}")
   assert selector_checkpoint("selector", ck) == "a/best"
   assert selector_checkpoint("selector/lstm_n20_depth_image", ck) == "sel/lstm_n20_depth_image"
-  spec = importlib.util.spec_from_file_location("evaluate_script", ROOT / "scripts" / "evaluate.py")
-  mod = importlib.util.module_from_spec(spec)
-  sys.modules["evaluate_script"] = mod
-  spec.loader.exec_module(mod)
+  mod = testlib.load_script("evaluate", "evaluate_script")
   methods, grid = mod.method_list("table1,oracle,selector/mlp_n10_ray", EvalConfig())
   assert methods == ["selector", "parkour_only", "avoid_only", "oracle"] and grid == ["selector/mlp_n10_ray"]
   assert mod.method_list("table2", EvalConfig())[1] == cells

@@ -7,9 +7,7 @@ a checkpoint is reported as not available."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,16 +15,13 @@ import torch
 import yaml
 from tensordict import TensorDict
 
+import testlib
+
 ROOT = Path(__file__).resolve().parents[1]
 AVOID = ROOT / "assets" / "policies" / "avoid" / "policy.pt"
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-  n = torch.get_num_threads()
-  torch.set_num_threads(1)
-  yield
-  torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def teacher_export(path: Path) -> Path:
@@ -54,11 +49,7 @@ def ray_selector(folder: Path) -> Path:
 
 
 def load_script():
-  spec = importlib.util.spec_from_file_location("evaluate_script", ROOT / "scripts" / "evaluate.py")
-  mod = importlib.util.module_from_spec(spec)
-  sys.modules["evaluate_script"] = mod
-  spec.loader.exec_module(mod)
-  return mod
+  return testlib.load_script("evaluate", "evaluate_script")
 
 
 def test_cpu_smoke_evaluation_writes_every_output(tmp_path):

@@ -29,12 +29,7 @@ t = lambda *v: torch.tensor(v, dtype=torch.float32)  # noqa: E731
 N = 4
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-  n = torch.get_num_threads()
-  torch.set_num_threads(1)
-  yield
-  torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 # ----------------------------------------------------------------------------- reward terms

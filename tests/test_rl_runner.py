@@ -21,6 +21,7 @@ from parkoursafe.rl import (
   find_latest_checkpoint,
 )
 from parkoursafe.rl.checkpoint import load_checkpoint
+from testlib import assert_identical
 
 
 def _state(runner) -> dict:
@@ -39,19 +40,6 @@ def _state(runner) -> dict:
   }
 
 
-def _assert_identical(a, b, path="state"):
-  if isinstance(a, torch.Tensor):
-    assert isinstance(b, torch.Tensor) and a.dtype == b.dtype and torch.equal(a, b), f"{path} differs"
-  elif isinstance(a, dict):
-    assert a.keys() == b.keys(), f"{path}: keys differ"
-    for k in a:
-      _assert_identical(a[k], b[k], f"{path}.{k}")
-  elif isinstance(a, (list, tuple)):
-    assert len(a) == len(b), f"{path}: lengths differ"
-    for i, (x, y) in enumerate(zip(a, b)):
-      _assert_identical(x, y, f"{path}[{i}]")
-  else:
-    assert a == b, f"{path}: {a!r} != {b!r}"
 
 
 def test_resume_2_plus_2_equals_4_bit_for_bit(tmp_path):
@@ -68,7 +56,7 @@ def test_resume_2_plus_2_equals_4_bit_for_bit(tmp_path):
   resumed.learn(2)
   assert resumed.current_learning_iteration == 4
   assert straight.alg.lagrangian.num_updates == 4 and straight.alg.lagrangian.value > 0.1
-  _assert_identical(_state(straight), _state(resumed))
+  assert_identical(_state(straight), _state(resumed))
 
 
 def test_checkpoint_contents_and_atomic_write(tmp_path, monkeypatch):

@@ -30,13 +30,7 @@ N, PROP, SCAN, PRIV, H = 16, 53, 132, 29, 10
 GROUPS = {"actor": ["proprio", "scan", "priv", "history", "lin_vel"], "critic": ["proprio", "scan", "priv", "lin_vel"]}
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-  # tiny networks: one intra-op thread is much faster on a shared 2-core CPU
-  n = torch.get_num_threads()
-  torch.set_num_threads(1)
-  yield
-  torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def make_obs(n=N, seed=0) -> TensorDict:

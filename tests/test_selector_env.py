@@ -7,10 +7,8 @@ collect -> train one cell -> theta end to end through scripts/train_selector.py 
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -33,18 +31,15 @@ from parkoursafe.selector.runtime import OracleSelector, PolicySelector
 from parkoursafe.selector.train import load_predictor
 from parkoursafe.terrain.config import ObstacleTrackConfig, TerrainBankConfig, TerrainConfig
 
+import testlib
+
 ROOT = Path(__file__).resolve().parents[1]
 AVOID = ROOT / "assets" / "policies" / "avoid" / "policy.pt"
 N = 4
 STUDENT = dict(conv_channels=(4, 8, 8), latent_dim=8, gru_hidden=16, mlp_dims=(32,))
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-  n = torch.get_num_threads()
-  torch.set_num_threads(1)
-  yield
-  torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")
@@ -164,11 +159,7 @@ def test_oracle_knows_the_next_obstacle(env, policy_files):
 
 # ----------------------------------------------------------------------------- end to end through the script
 def load_script():
-  spec = importlib.util.spec_from_file_location("train_selector", ROOT / "scripts" / "train_selector.py")
-  mod = importlib.util.module_from_spec(spec)
-  sys.modules["train_selector"] = mod
-  spec.loader.exec_module(mod)
-  return mod
+  return testlib.load_script("train_selector")
 
 
 def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):

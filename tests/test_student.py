@@ -6,8 +6,6 @@ checkpoints, exports the student and its depth encoder, resumes bit for bit, eva
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
@@ -20,17 +18,15 @@ from parkoursafe.rl.student import ParkourPolicy, StudentActor, StudentConfig, d
 from parkoursafe.sensors import DepthCameraConfig
 from parkoursafe.terrain.config import ObstacleTrackConfig, TerrainBankConfig, TerrainConfig
 
+import testlib
+from testlib import assert_identical
+
 ROOT = Path(__file__).resolve().parents[1]
 N = 4
 SMALL_DEPTH = dict(width=32, height=20, crop=[1, 1, 0, 1], out_width=24, out_height=16)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-  n = torch.get_num_threads()
-  torch.set_num_threads(1)
-  yield
-  torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def parkour_env(**obs) -> ParkourEnv:
@@ -185,11 +181,7 @@ def test_teacher_fallback_has_no_depth_latent(tmp_path):
 
 # ----------------------------------------------------------------------------- training script
 def load_script():
-  spec = importlib.util.spec_from_file_location("train_parkour", ROOT / "scripts" / "train_parkour.py")
-  mod = importlib.util.module_from_spec(spec)
-  sys.modules["train_parkour"] = mod
-  spec.loader.exec_module(mod)
-  return mod
+  return testlib.load_script("train_parkour")
 
 
 def _small_env(env: dict) -> dict:
@@ -223,19 +215,6 @@ def configs(tmp_path_factory):
   return d
 
 
-def _same(a, b, path="ckpt"):
-  if isinstance(a, torch.Tensor):
-    assert torch.equal(a, b), f"{path} differs"
-  elif isinstance(a, dict):
-    assert a.keys() == b.keys(), f"{path}: keys differ"
-    for k in a:
-      _same(a[k], b[k], f"{path}.{k}")
-  elif isinstance(a, (list, tuple)):
-    assert len(a) == len(b)
-    for i, (x, y) in enumerate(zip(a, b)):
-      _same(x, y, f"{path}[{i}]")
-  else:
-    assert a == b, f"{path}: {a!r} != {b!r}"
 
 
 def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path):
@@ -259,7 +238,7 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   a = torch.load(run_dir / "model_3.pt", weights_only=True)
   b = torch.load(Path(half["run_dir"]) / "model_3.pt", weights_only=True)
   for key in ("student_state_dict", "optimizer_state_dict", "hidden", "env_state", "rng_state", "iter", "tot_steps"):
-    _same(a[key], b[key], key)
+    assert_identical(a[key], b[key], key)
   # the checkpoint's runtime equals the export
   policy = ParkourPolicy.load(run_dir)
   x = {"proprio": torch.randn(2, 53), "depth": torch.rand(2, 16, 24) - 0.5}

@@ -1,22 +1,18 @@
 """scripts/train_avoid.py end to end on CPU: trains, checkpoints, exports, resumes exactly."""
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 import yaml
 
+import testlib
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def load_script():
-  spec = importlib.util.spec_from_file_location("train_avoid", ROOT / "scripts" / "train_avoid.py")
-  mod = importlib.util.module_from_spec(spec)
-  sys.modules["train_avoid"] = mod  # dataclasses look their module up there
-  spec.loader.exec_module(mod)
-  return mod
+  return testlib.load_script("train_avoid")
 
 
 @pytest.fixture(scope="module")

@@ -4,31 +4,23 @@ policy drives evaluate_teacher."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 import yaml
 
+import testlib
+from testlib import assert_identical
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-  n = torch.get_num_threads()
-  torch.set_num_threads(1)
-  yield
-  torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def load_script():
-  spec = importlib.util.spec_from_file_location("train_parkour", ROOT / "scripts" / "train_parkour.py")
-  mod = importlib.util.module_from_spec(spec)
-  sys.modules["train_parkour"] = mod  # dataclasses look their module up there
-  spec.loader.exec_module(mod)
-  return mod
+  return testlib.load_script("train_parkour")
 
 
 @pytest.fixture(scope="module")
@@ -57,19 +49,6 @@ def run(mod, *args):
   return mod.main([*map(str, args)])
 
 
-def _assert_same(a, b, path="ckpt"):
-  if isinstance(a, torch.Tensor):
-    assert torch.equal(a, b), f"{path} differs"
-  elif isinstance(a, dict):
-    assert a.keys() == b.keys(), f"{path}: keys differ"
-    for k in a:
-      _assert_same(a[k], b[k], f"{path}.{k}")
-  elif isinstance(a, (list, tuple)):
-    assert len(a) == len(b)
-    for i, (x, y) in enumerate(zip(a, b)):
-      _assert_same(x, y, f"{path}[{i}]")
-  else:
-    assert a == b, f"{path}: {a!r} != {b!r}"
 
 
 def test_teacher_trains_checkpoints_and_resumes_exactly(small_config, tmp_path):
@@ -92,7 +71,7 @@ def test_teacher_trains_checkpoints_and_resumes_exactly(small_config, tmp_path):
   assert any(k.startswith("history_encoder.") for k in a["actor_state_dict"])
   for key in ("actor_state_dict", "critic_state_dict", "optimizer_state_dict", "history_optimizer_state_dict",
               "roa_state", "env_state", "rng_state", "iter"):
-    _assert_same(a[key], b[key], key)
+    assert_identical(a[key], b[key], key)
 
   # the exported (history-latent) policy takes the actor groups concatenated: 53 + 132 + 29 + 530
   policy = torch.jit.load(str(run_dir / "exported" / "policy.pt"))

@@ -1,0 +1,37 @@
+"""Helpers shared by the test modules (not collected: the name does not start with test_)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_script(stem: str, module_name: str | None = None):
+  """scripts/<stem>.py as a module, registered in sys.modules (dataclasses look their module up there)."""
+  name = module_name or stem
+  spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{stem}.py")
+  mod = importlib.util.module_from_spec(spec)
+  sys.modules[name] = mod
+  spec.loader.exec_module(mod)
+  return mod
+
+
+def assert_identical(a, b, path="state"):
+  """Nested dicts / lists / tensors equal bit for bit (tensors: same dtype too), naming the first difference."""
+  if isinstance(a, torch.Tensor):
+    assert isinstance(b, torch.Tensor) and a.dtype == b.dtype and torch.equal(a, b), f"{path} differs"
+  elif isinstance(a, dict):
+    assert a.keys() == b.keys(), f"{path}: keys differ"
+    for k in a:
+      assert_identical(a[k], b[k], f"{path}.{k}")
+  elif isinstance(a, (list, tuple)):
+    assert len(a) == len(b), f"{path}: lengths differ"
+    for i, (x, y) in enumerate(zip(a, b)):
+      assert_identical(x, y, f"{path}[{i}]")
+  else:
+    assert a == b, f"{path}: {a!r} != {b!r}"
