@@ -47,12 +47,12 @@ def main(argv=None) -> dict:
   from parkoursafe.sim.simulator import TerrainArrays
 
   cfg = load(TrainAvoidConfig, args.config)
+  sim = cfg.env.sim
   if args.armature is not None:
-    robot = dataclasses.replace(cfg.env.sim.robot, armature=args.armature)
-    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, sim=dataclasses.replace(cfg.env.sim, robot=robot)))
+    sim = dataclasses.replace(sim, robot=dataclasses.replace(sim.robot, armature=args.armature))
   if args.torque_speed_limit is not None:
-    pd = dataclasses.replace(cfg.env.sim.pd, torque_speed_limit=args.torque_speed_limit == "on")
-    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, sim=dataclasses.replace(cfg.env.sim, pd=pd)))
+    sim = dataclasses.replace(sim, pd=dataclasses.replace(sim.pd, torque_speed_limit=args.torque_speed_limit == "on"))
+  cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, sim=sim))
   env = AvoidEnv(dataclasses.replace(cfg.env, num_envs=args.worlds, seed=args.seed), device="cpu")
   policy = torch.jit.load(args.policy, map_location="cpu")
   terrain = TerrainArrays.from_bank(env.bank)
