@@ -14,7 +14,6 @@ bodies touching the terrain agrees with the exact model's at the end.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 from pathlib import Path
 

@@ -81,7 +81,6 @@ def _measure_depth(sim, cfg, n, depth_iters, ratio) -> dict:
 def measure(device: str, n: int, backends: list[str], iters: int, depth_iters: int, emit=lambda res: None) -> dict:
   """One world count; `emit(res)` is called with the partial result after every sensor."""
   import torch
-  import warp as wp
 
   from parkoursafe.sensors import ContactSensor, DepthCameraConfig, RayFan, ScanDots, Sensors, SensorsConfig
   from parkoursafe.sim.config import ResetConfig, SimConfig

@@ -1,6 +1,5 @@
 """The avoid task on Warp's CPU backend: observations, rewards, costs, terminations, resets, resume."""
 
-import dataclasses
 import math
 
 import pytest
@@ -95,3 +94,19 @@ def test_state_dict_resumes_bit_exactly():
   for (oa, ra, da, ea), (ob, rb, db, eb) in zip(out_a, out_b):
     assert torch.equal(oa["policy"], ob["policy"]) and torch.equal(ra, rb) and torch.equal(da, db)
     assert torch.equal(ea["cost"], eb["cost"])
+
+
+def test_goal_progress_shaping_telescopes_over_an_episode():
+  """The shaping's episode sum is (start distance - distance now), for any motion."""
+  terrain = TerrainBankConfig(kinds=("obstacle_track",), num_levels=1, num_variants=4, seed=0,
+                              terrain=TerrainConfig(max_boxes=2, obstacle_track=ObstacleTrackConfig(x_range=(3.0, 3.0))))
+  from parkoursafe.envs.rewards import AvoidRewardConfig
+  cfg = AvoidEnvConfig(num_envs=N, terrain=terrain, reward=AvoidRewardConfig(w_goal_progress=5.0))
+  env = AvoidEnv(cfg, device="cpu")
+  d0 = env.d_goal.clone()
+  gen = torch.Generator().manual_seed(0)
+  for _ in range(40):
+    _, _, done, _ = env.step(0.5 * torch.randn(N, 12, generator=gen))
+    assert not done.any()
+  assert env.term_sums[:, -3].tolist() == pytest.approx((5.0 * (d0 - env.d_goal)).tolist(), abs=1e-4)
+  assert (env.d_goal != d0).all(), "the robot moved, so the test compares something"

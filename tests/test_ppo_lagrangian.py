@@ -23,7 +23,6 @@ from parkoursafe.rl import (
   Lagrangian,
   LagrangianConfig,
   PIDLagrangian,
-  PPOLagrangian,
   PPOLagrangianConfig,
   PPOLagrangianRunner,
   combine_advantages,

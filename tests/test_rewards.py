@@ -121,3 +121,19 @@ def test_termination_penalty_only_on_failures_after_the_clip():
   assert R.step_reward(terms, cfg, 0.02).tolist() == pytest.approx([0.0, 0.0, 0.0])  # no flags: no penalty
   plain = R.AvoidRewardConfig()  # the paper's Eq. 10: no penalty even with flags
   assert R.step_reward(terms, plain, 0.02, terminated).tolist() == pytest.approx([-0.4, -0.4, 0.0])
+
+
+def test_goal_progress_shaping_adds_metres_after_the_clip():
+  import dataclasses
+  d_prev, d_now = torch.tensor([8.0, 1.0, 0.2]), torch.tensor([7.9, 1.3, 0.2])
+  progress = R.goal_progress(d_prev, d_now)
+  assert progress.tolist() == pytest.approx([0.1, -0.3, 0.0])
+  terms = {n: torch.zeros(3) for n in R.TASK_TERMS + R.REG_TERMS}
+  terms["fly"] = torch.ones(3)  # -20 per second: -0.4 per step, clipped to 0 below
+  cfg = dataclasses.replace(R.AvoidRewardConfig(), only_positive_rewards=True, w_goal_progress=5.0)
+  assert R.step_reward(terms, cfg, 0.02, None, progress).tolist() == pytest.approx([0.5, -1.5, 0.0])
+  with pytest.raises(ValueError, match="goal progress"):
+    R.step_reward(terms, cfg, 0.02)
+  # off by default (the paper's Eq. 10): the progress is ignored
+  plain = R.AvoidRewardConfig()
+  assert R.step_reward(terms, plain, 0.02, None, progress).tolist() == pytest.approx([-0.4] * 3)

@@ -10,21 +10,24 @@ export OUT=/tmp/pipe/out
 source scripts/device/env.sh
 stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 stage start
-timeout "${BENCH_S:-420}" python benchmarks/sensors_throughput.py --device cuda --worlds 4096 \
+# BENCH_S=0 skips the sensor benchmark (it shares the card with the trainings)
+[ "${BENCH_S:-420}" -gt 0 ] && timeout "${BENCH_S:-420}" python benchmarks/sensors_throughput.py --device cuda --worlds 4096 \
   --out "$OUT/sensors_throughput_gpu.json" > "$OUT/sensors.log" 2>&1 &
-# AVOID_INIT=<checkpoint>: also continue that avoid checkpoint (e.g. one carried in .devckpt) under the
-# current reward, as run avoid_resumed
+# AVOID_INIT=<checkpoint>: also continue that avoid checkpoint (e.g. one carried in .devckpt) under
+# AVOID_INIT_CONFIG's reward, as run avoid_resumed. AVOID_JOBS replaces the fresh avoid variants.
 resumed=()
 if [ -n "${AVOID_INIT:-}" ]; then
   mkdir -p "$RUNS/avoid/avoid_resumed" && cp "$AVOID_INIT" "$RUNS/avoid/avoid_resumed/model_${AVOID_INIT##*model_}"
-  resumed=(avoid:configs/train_avoid_penalty_curriculum_std05.yaml:avoid_resumed:resume)
+  resumed=(avoid:${AVOID_INIT_CONFIG:-configs/train_avoid_progress.yaml}:avoid_resumed:resume)
 fi
+read -r -a avoid_jobs <<< "${AVOID_JOBS:-avoid:configs/train_avoid_progress.yaml:avoid_prog avoid:configs/train_avoid_progress_wide.yaml:avoid_prog_wide}"
 AVOID_EVAL=${AVOID_EVAL:-512} TEACHER_EVAL=${TEACHER_EVAL:-600} NO_TAR=1 bash scripts/device/train.sh "${TRAIN_MIN:-9}" \
-  teacher:configs/train_parkour_teacher.yaml:teacher_v1 \
-  avoid:configs/train_avoid_penalty_curriculum.yaml:avoid_pc \
-  avoid:configs/train_avoid_penalty_curriculum_std05.yaml:avoid_pc05 \
-  avoid:configs/train_avoid_paper_curriculum.yaml:avoid_paper "${resumed[@]}" > "$OUT/train_stage.log" 2>&1
+  teacher:configs/train_parkour_teacher.yaml:teacher_v1 "${avoid_jobs[@]}" "${resumed[@]}" > "$OUT/train_stage.log" 2>&1
 stage "trainings done"
+# the teacher's checkpoint (> 16 MiB, too big for one returned file) in 15 MiB parts, so a later
+# session can --resume it: fetch /tmp/pipe/big/* with a device call of its own
+c=$(ls -1v "$RUNS"/parkour_teacher/teacher_v1/model_*.pt 2>/dev/null | tail -1)
+mkdir -p /tmp/pipe/big && [ -n "$c" ] && split -b 15M -d "$c" "/tmp/pipe/big/teacher_v1_$(basename "$c" .pt).part"
 best=$(python - <<'PY'
 import json, pathlib
 runs = []

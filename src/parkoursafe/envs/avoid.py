@@ -134,7 +134,8 @@ class AvoidEnv(NavigationEnv):
     lim = self.sim.limits
     as_t = lambda x: torch.tensor(x, dtype=torch.float32, device=self.device)  # noqa: E731
     self.q_lower, self.q_upper, self.qd_lim, self.tau_lim = map(as_t, (lim.q_lower, lim.q_upper, lim.qd_max, lim.tau_max))
-    self.term_sums = torch.zeros(self.num_envs, len(R.TASK_TERMS + R.REG_TERMS) + 2, device=self.device)
+    # one column per weighted term, then the goal-progress shaping, the cost and the collision cost
+    self.term_sums = torch.zeros(self.num_envs, len(R.TASK_TERMS + R.REG_TERMS) + 3, device=self.device)
     if self.env_cfg.obs.use_depth:
       self.depth_camera = DepthCamera(self.sim, self.env_cfg.depth)  # its constructor renders every world
     elif self.env_cfg.obs.ray_source == "depth":
@@ -174,7 +175,12 @@ class AvoidEnv(NavigationEnv):
     return out
 
   def _load_extra_state(self, state: dict) -> None:
-    self.term_sums.copy_(state["term_sums"])
+    sums = state["term_sums"].to(self.device)
+    if sums.shape[1] == self.term_sums.shape[1] - 1:  # saved before the goal-progress column existed
+      sums = torch.cat([sums[:, :-2], torch.zeros_like(sums[:, :1]), sums[:, -2:]], dim=1)
+    if sums.shape != self.term_sums.shape:
+      raise ValueError(f"env state term_sums has shape {tuple(sums.shape)}, expected {tuple(self.term_sums.shape)}")
+    self.term_sums.copy_(sums)
     if self.depth_camera is not None:
       if "depth_camera" not in state:
         raise ValueError("env state has no depth camera state but this env has obs.use_depth on")
@@ -235,18 +241,22 @@ class AvoidEnv(NavigationEnv):
     c = self.env_cfg.reward
     terms = self.reward_terms()
     scale = self.dt if c.scale_by_dt else 1.0
-    rew = R.step_reward(terms, c, self.dt, terminated)
+    progress = R.goal_progress(self.prev_d_goal, self.d_goal)
+    rew = R.step_reward(terms, c, self.dt, terminated, progress)
     c_col = R.collision_cost(self.contacts.body_collision)
     cost = R.total_cost(c_col, R.feet_collision_cost(self.contacts.foot_side_contact),
                         R.termination_cost(terminated, time_out))
     names = R.TASK_TERMS + R.REG_TERMS
-    step_terms = torch.stack([getattr(c, f"w_{n}") * terms[n] * scale for n in names] + [cost, c_col], dim=1)
+    step_terms = torch.stack([getattr(c, f"w_{n}") * terms[n] * scale for n in names]
+                             + [c.w_goal_progress * progress, cost, c_col], dim=1)
     self.term_sums += step_terms
     done = terminated | time_out
     log = {}
     if bool(done.any()):
       ended = self.term_sums[done].mean(dim=0)
       log = {f"/episode/rew_{n}": ended[i] for i, n in enumerate(names)}
+      if c.w_goal_progress > 0.0:
+        log["/episode/rew_goal_progress"] = ended[-3]
       log["/episode/cost"] = ended[-2]
       log["/episode/reached_goal"] = (self.d_goal[done] < self.task.goal_reached_radius).float().mean()
       log["/episode/collided"] = self.term_sums[done][:, -1].gt(0).float().mean()

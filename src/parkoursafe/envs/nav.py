@@ -86,6 +86,7 @@ class NavigationEnv(VecEnv):
     self._start_xy = torch.zeros(n, 2, device=dev)
     self._reset_envs(torch.ones(n, dtype=torch.bool, device=dev))
     self._update_state()
+    self.prev_d_goal = self.d_goal.clone()  # the goal distance before the current step
     self._obs = self._observations()
 
   # ------------------------------------------------------------------ terrain choice
@@ -136,6 +137,7 @@ class NavigationEnv(VecEnv):
     self.prev_actions.copy_(self.actions)
     self.actions.copy_(actions)
     self.prev_joint_vel.copy_(self.sim.joint_vel)
+    self.prev_d_goal.copy_(self.d_goal)  # a reset world's d_goal is already its new start's
     self.sim.step(self.actions)
     self.episode_length_buf += 1
     self.episode_time += self.dt

@@ -132,7 +132,7 @@ def joint_acc_sq(qd, qd_prev, dt: float):
 
 
 def action_acc_sq(a, a_prev, dt: float):
-  """|a_dot|^2 with a_dot = (a_t - a_{t-1}) / dt (weight -4e-6).
+  r"""|a_dot|^2 with a_dot = (a_t - a_{t-1}) / dt (weight -4e-6).
 
   The paper writes |\ddot a|^2, but its weight is ABS's action-rate penalty in disguise:
   4e-6 / dt^2 = 0.01 at dt = 0.02 s, exactly ABS's `action_rate = -0.01 * |a_t - a_{t-1}|^2`
@@ -146,6 +146,18 @@ def fly(foot_contact, episode_time, grace_s: float):
   """I(fly): no foot touches the ground (weight -20); not counted in the first `grace_s` seconds
   after a (re)spawn, when the robot is dropped onto the terrain."""
   return ((foot_contact.sum(dim=1) == 0) & (episode_time > grace_s)).float()
+
+
+# ----------------------------------------------------------------------------- shaping (not in the paper)
+def goal_progress(d_goal_prev, d_goal):
+  """Metres gained towards the goal this step, d_{t-1} - d_t (negative when moving away).
+
+  Not in the paper. It is a potential-based shaping with the potential -d_goal (Ng et al. 1999,
+  with gamma = 1), so an episode's sum telescopes to (start distance - end distance): it pays
+  nothing for speed, only for where the robot ends, and running past the goal and on pays back
+  what it gained. It gives the sparse Eq. 12 goal terms (paid in the last T_r seconds only) a
+  signal at every step; weight `w_goal_progress` per metre, not multiplied by dt."""
+  return d_goal_prev - d_goal
 
 
 # ----------------------------------------------------------------------------- Eq. 16
@@ -217,6 +229,8 @@ class AvoidRewardConfig:
   # not in the paper: a one-off reward penalty on a failure termination (fall, trunk contact), added
   # after the clip. 0 keeps Eq. 10; > 0 makes ending an episode early never pay, whatever lambda is.
   termination_penalty: float = bounded(0.0, 0.0, None)
+  # not in the paper: reward per metre of goal_progress (see there). 0 keeps Eq. 10.
+  w_goal_progress: float = bounded(0.0, 0.0, None)
 
 
 TASK_TERMS = ("pos_soft", "pos_tight", "heading", "stand", "agile", "stall")
@@ -243,11 +257,17 @@ def total_reward(terms, cfg: AvoidRewardConfig):
   return task_reward(terms, cfg) + regularization_reward(terms, cfg)
 
 
-def step_reward(terms, cfg: AvoidRewardConfig, dt: float, terminated=None):
+def step_reward(terms, cfg: AvoidRewardConfig, dt: float, terminated=None, progress=None):
   """The reward PPO sees per policy step: Eq. 10, times dt (`scale_by_dt`), clipped at 0 if
-  `only_positive_rewards`, minus `termination_penalty` where `terminated` (a failure, not a time-out)."""
+  `only_positive_rewards`, plus `w_goal_progress` * `progress` (metres, see goal_progress; after the
+  clip, so moving away always costs), minus `termination_penalty` where `terminated` (a failure, not
+  a time-out)."""
   r = total_reward(terms, cfg) * (dt if cfg.scale_by_dt else 1.0)
   r = r.clamp_min(0.0) if cfg.only_positive_rewards else r
+  if cfg.w_goal_progress > 0.0:
+    if progress is None:
+      raise ValueError("w_goal_progress > 0 needs the step's goal progress")
+    r = r + cfg.w_goal_progress * progress
   if cfg.termination_penalty > 0.0 and terminated is not None:
     r = r - cfg.termination_penalty * terminated.float()
   return r

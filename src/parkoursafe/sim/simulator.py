@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 
-import mujoco
 import mujoco_warp as mjw
 import numpy as np
 import torch
@@ -26,7 +25,7 @@ from parkoursafe.robot.a1 import JOINT_NAMES, a1_limits, default_joint_pos
 from parkoursafe.sim import kernels
 from parkoursafe.sim.config import SimConfig
 from parkoursafe.sim.graphs import GraphRunner
-from parkoursafe.sim.scene import SceneInfo, build_scene
+from parkoursafe.sim.scene import build_scene
 
 
 def resolve_device(name: str = "auto") -> str:
