@@ -11,6 +11,7 @@ env:
     num_variants: 128
     seed: 0
     terrain:
+      track_half_width: 1.4       # the box edge reaches |y| = 1.0 + 0.4
       max_boxes: 4                # one obstacle per track: few slots keep the broadphase cheap
       obstacle_track:
         num_obstacles: 1

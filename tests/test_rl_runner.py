@@ -240,3 +240,24 @@ def test_file_sha256_matches_hashlib_across_blocks(tmp_path):
   data = bytes(range(256)) * 5000  # 1.2 MiB: more than one 1 MiB block
   (tmp_path / "f.bin").write_bytes(data)
   assert file_sha256(tmp_path / "f.bin") == hashlib.sha256(data).hexdigest()
+
+
+def test_time_limit_ignores_a_slow_first_iteration(tmp_path, monkeypatch):
+  """A first iteration that pays the compiles must not stop the run when the rest would fit."""
+  import time as time_mod
+
+  runner = make_runner()
+  original = runner.alg.update
+  calls = {"n": 0}
+
+  def slow_first_update():
+    calls["n"] += 1
+    if calls["n"] == 1:
+      time_mod.sleep(1.5)  # a 90-s budget with a 60-s compile, scaled down
+    return original()
+
+  monkeypatch.setattr(runner.alg, "update", slow_first_update)
+  summary = runner.learn(100_000, max_minutes=2.5 / 60)  # 2.5 s: more than twice the first iteration
+  assert summary.stopped_by_time_limit
+  assert summary.iterations_done >= 3, "stopped as if every iteration took as long as the first"
+  assert summary.elapsed_s < 2.5 + 1.0

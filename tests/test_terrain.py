@@ -296,6 +296,11 @@ def test_unknown_kind():
 def test_bad_config_in_code():
   with pytest.raises(ValueError, match="hurdles.width"):
     dataclasses.replace(CFG, hurdles=dataclasses.replace(CFG.hurdles, width=2.5))
+  with pytest.raises(ValueError, match=r"obstacle_track.y_offset.*\|y\| = 1.400"):
+    dataclasses.replace(CFG, obstacle_track=dataclasses.replace(CFG.obstacle_track, y_offset=(-1.0, 1.0)))
+  wide = dataclasses.replace(CFG, track_half_width=1.4,
+                             obstacle_track=dataclasses.replace(CFG.obstacle_track, y_offset=(-1.0, 1.0)))
+  assert wide.track_half_width == 1.4  # fits exactly
   with pytest.raises(ValueError, match="max_boxes"):  # range checked before generating
     generate("flat", 0, 0.5, dataclasses.replace(CFG, max_boxes=0))
 
@@ -313,6 +318,8 @@ def test_bad_config_in_code():
     ("terrain:\n  gaps:\n    gap_easy: [0.5, 0.2]\n", "gap_easy"),  # cross-field (lo > hi)
     ("kinds: [flat, lava]\n", "kinds"),
     ("num_levels: 3\ndifficulties: [0.0, 1.0]\n", "difficulties"),
+    # a box edge beyond the track: found at load time, not when some variant happens to be generated
+    ("terrain:\n  obstacle_track:\n    y_offset: [-1.0, 1.0]\n", "obstacle_track.y_offset"),
   ],
 )
 def test_yaml_errors_name_key_and_file(tmp_path, text, key):

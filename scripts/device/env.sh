@@ -10,3 +10,6 @@ fi
 export OUT=${OUT:-/tmp/out} RUNS=${RUNS:-/tmp/runs}
 mkdir -p "$OUT" "$RUNS"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/card.txt" 2>/dev/null || true
+# MuJoCo's EGL renderer only where libEGL exists: with MUJOCO_GL=egl and PyOpenGL but no libEGL,
+# `import mujoco` itself fails (seen on an H100 machine), and every script with it
+if ldconfig -p 2>/dev/null | grep -q "libEGL.so"; then export MUJOCO_GL=egl; else unset MUJOCO_GL; fi

@@ -28,18 +28,7 @@ stage "trainings done"
 # session can --resume it: fetch /tmp/pipe/big/* with a device call of its own
 c=$(ls -1v "$RUNS"/parkour_teacher/teacher_v1/model_*.pt 2>/dev/null | tail -1)
 mkdir -p /tmp/pipe/big && [ -n "$c" ] && split -b 15M -d "$c" "/tmp/pipe/big/teacher_v1_$(basename "$c" .pt).part"
-best=$(python - <<'PY'
-import json, pathlib
-runs = []
-for p in pathlib.Path("/tmp/runs/avoid").glob("*/eval.json"):
-  e = json.loads(p.read_text())
-  # ties on success go to the run that ends nearest the goal's distance, not the farthest (a policy
-  # running past the goal has the most progress)
-  goal = json.loads((p.parent / "config_resolved.json").read_text())["env"]["terrain"]["terrain"]["obstacle_track"]["goal_x"]
-  runs.append((e["success_rate"][0], -abs(e["mean_progress_m"][0] - goal), p.parent.name))
-print(max(runs)[2] if runs else "avoid_pc")
-PY
-)
+best=$(python scripts/device/best_avoid.py "$RUNS/avoid")
 echo "$best" > "$OUT/best_avoid.txt"; stage "best avoid run: $best"
 wait  # the sensor benchmark
 stage "sensors benchmark done"

@@ -17,10 +17,10 @@ echo "selector rc=$?"; grep -v "^Module" "$OUT/selector.log" | tail -30
 for c in "$RUNS"/selector/grid_v1/cells/*/; do n=$(basename "$c"); mkdir -p "assets/policies/selector/$n"; cp "$c/predictor.pt" "assets/policies/selector/$n/" 2>/dev/null; done
 # Table I and the baselines first (1024 episodes per method and suite on a GPU), then the Table II
 # grid with fewer episodes; each bounded so the outputs are tarred before the call ends
-MUJOCO_GL=egl timeout "${EVAL1_S:-200}" python scripts/evaluate.py --device "${DEVICE:-cuda}" --methods table1,baselines \
+timeout "${EVAL1_S:-200}" python scripts/evaluate.py --device "${DEVICE:-cuda}" --methods table1,baselines \
   ${EVAL_EXTRA:-} --out "$RUNS/results" > "$OUT/evaluate.log" 2>&1
 echo "evaluate rc=$?"; grep -v "^Module" "$OUT/evaluate.log" | tail -25
-MUJOCO_GL=egl timeout "${EVAL2_S:-120}" python scripts/evaluate.py --device "${DEVICE:-cuda}" --methods table2 --suite paper_tracks \
+timeout "${EVAL2_S:-120}" python scripts/evaluate.py --device "${DEVICE:-cuda}" --methods table2 --suite paper_tracks \
   --episodes "${GRID_EPISODES:-256}" --no-videos --out "$RUNS/results_grid" > "$OUT/evaluate_grid.log" 2>&1
 echo "evaluate grid rc=$?"; grep -v "^Module" "$OUT/evaluate_grid.log" | tail -8
 tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/avoid assets/policies/depth2ray assets/policies/selector \

@@ -7,8 +7,8 @@ broadcast, gradient all-reduce inside PPO), the TensorBoard/W&B/Neptune writer s
 logging and the TorchScript/ONNX exporters. Added or changed:
 
 * ``learn(num_iterations, max_minutes=None)``: stops cleanly after the iteration in which the time
-  budget runs out, or earlier if the next iteration is not expected to fit (at least one iteration
-  always runs). Returns a :class:`LearnSummary`.
+  budget runs out, or earlier if the next iteration is not expected to fit, judged by the fastest
+  iteration after the first (the first pays the compiles); at least one iteration always runs. Returns a :class:`LearnSummary`.
 * Iteration counting: ``current_learning_iteration`` is the number of COMPLETED iterations, and
   ``model_<k>.pt`` is written after iteration k (1-based). (rsl-rl stores the 0-based index of the
   last iteration and repeats it on resume; here a resumed run continues exactly where it stopped.)
@@ -335,6 +335,10 @@ class PPOLagrangianRunner(OnPolicyRunner):
     total_it = start_it + num_learning_iterations
     stopped_by_time = False
     last_iter_s = 0.0
+    # the next iteration's expected time: the fastest one after the first. The first pays the kernel
+    # compiles and graph captures (80 s on a fresh GPU machine against 0.4 s later), and predicting
+    # from it stopped a 2.7-min chunk after one iteration.
+    typical_iter_s = math.inf
     for it in range(start_it, total_it):
       iteration = it + 1
       t0 = time.monotonic()
@@ -382,9 +386,12 @@ class PPOLagrangianRunner(OnPolicyRunner):
       if self.log_dir is not None and iteration % self.cfg["save_interval"] == 0:
         self.save(os.path.join(self.log_dir, f"model_{iteration}.pt"))
       last_iter_s = time.monotonic() - t0
+      if iteration > start_it + 1:
+        typical_iter_s = min(typical_iter_s, last_iter_s)
       if budget_s is not None and iteration < total_it:
         elapsed = time.monotonic() - t_start
-        if self._sync_flag(elapsed >= budget_s or elapsed + last_iter_s > budget_s):
+        expected = 0.0 if math.isinf(typical_iter_s) else typical_iter_s
+        if self._sync_flag(elapsed >= budget_s or elapsed + expected > budget_s):
           stopped_by_time = True
           if self.is_main_process:
             print(

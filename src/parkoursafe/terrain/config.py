@@ -162,6 +162,11 @@ class TerrainConfig:
       if getattr(getattr(self, sub), name) / 2 > self.track_half_width:
         raise ValueError(f"{key}: {getattr(getattr(self, sub), name)} is wider than the track "
                          f"(2 * track_half_width = {2 * self.track_half_width})")
+    ot = self.obstacle_track
+    reach = max(abs(ot.y_offset[0]), abs(ot.y_offset[1])) + ot.width[1] / 2
+    if reach > self.track_half_width + 1e-9:
+      raise ValueError(f"obstacle_track.y_offset: {list(ot.y_offset)} with widths up to {ot.width[1]} puts a box edge at "
+                       f"|y| = {reach:.3f} > track_half_width = {self.track_half_width}; narrow it or widen the track")
 
 
 @dataclasses.dataclass(frozen=True)
