@@ -1,4 +1,7 @@
-# As configs/train_avoid_penalty_curriculum.yaml with half the initial action noise (init_std 0.5): fewer knee/thigh contacts while exploring.
+# As configs/train_avoid_penalty_curriculum_std05.yaml plus the goal-progress shaping (not in the paper,
+# rewards.goal_progress): 5 per metre gained towards the goal, paid back when moving away. The
+# first GPU runs learned to run 4-6 m/s past the goal; the Eq. 12 goal terms are paid only in the last
+# 2 s, too late to be seen through gamma = 0.99 at 50 Hz when the robot runs past at t ~ 2 s.
 iterations: 1500
 env:
   num_envs: 4096
@@ -22,6 +25,7 @@ env:
     # learned to dive because its per-step reward was negative and a fall ended it
     only_positive_rewards: false
     termination_penalty: 20.0     # a fall never pays, whatever lambda is (not in the paper)
+    w_goal_progress: 5.0          # telescopes to 5 x (start distance - end distance): 40 for the whole 8 m
   task:
     episode_length_s: 9.0
     timer_randomization_s: 2.0
