@@ -10,6 +10,12 @@ fi
 export OUT=${OUT:-/tmp/out} RUNS=${RUNS:-/tmp/runs}
 mkdir -p "$OUT" "$RUNS"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/card.txt" 2>/dev/null || true
+# the GL loaders (libEGL, libGL, glvnd) the machine lacks, when carried in .gl (see README.md)
+if ls .gl/*.deb >/dev/null 2>&1 && ! ldconfig -p 2>/dev/null | grep -q "libEGL.so"; then
+  for f in .gl/*.deb; do dpkg -x "$f" /; done; ldconfig
+fi
+v=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json
+[ -f "$v" ] && export __EGL_VENDOR_LIBRARY_FILENAMES=$v
 # MuJoCo's EGL renderer only where libEGL exists: with MUJOCO_GL=egl and PyOpenGL but no libEGL,
 # `import mujoco` itself fails (seen on an H100 machine), and every script with it
 if ldconfig -p 2>/dev/null | grep -q "libEGL.so"; then export MUJOCO_GL=egl; else unset MUJOCO_GL; fi
