@@ -41,6 +41,17 @@ class TrainAvoidConfig:
 
 
 def main(argv=None) -> dict:
+  try:
+    return _main(argv)
+  finally:
+    # torchrun: leave the gloo/NCCL process group before exit; without it a rank sometimes died at
+    # interpreter shutdown with "terminate called without an active exception" (SIGABRT)
+    from parkoursafe.rl.distributed import shutdown
+
+    shutdown()
+
+
+def _main(argv=None) -> dict:
   ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
   add_common_args(ap, "configs/train_avoid.yaml", "runs/avoid")
   ap.add_argument("--eval-episodes", type=int, default=0, help="evaluate the exported policy on this many episodes")
