@@ -110,3 +110,16 @@ def test_goal_progress_shaping_telescopes_over_an_episode():
     assert not done.any()
   assert env.term_sums[:, -3].tolist() == pytest.approx((5.0 * (d0 - env.d_goal)).tolist(), abs=1e-4)
   assert (env.d_goal != d0).all(), "the robot moved, so the test compares something"
+
+
+def test_env_state_from_before_the_progress_column_loads(env):
+  """Checkpoints saved before the goal-progress column (one column fewer) still resume; other widths fail."""
+  env.term_sums.copy_(torch.arange(env.term_sums.numel(), dtype=torch.float32).view_as(env.term_sums))
+  state = env.state_dict()
+  want = state["term_sums"].clone()
+  want[:, -3] = 0.0  # the old file has no progress sums: they restart at 0
+  old = dict(state, term_sums=torch.cat([want[:, :-3], want[:, -2:]], dim=1))
+  env.load_state_dict(old)
+  assert torch.equal(env.term_sums, want)
+  with pytest.raises(ValueError, match="term_sums"):
+    env.load_state_dict(dict(state, term_sums=state["term_sums"][:, :-2]))
