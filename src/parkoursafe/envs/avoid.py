@@ -61,6 +61,9 @@ class AvoidEnvConfig:
 
 AVOID_OBS_DIM = 3 + 3 + 12 + 12 + 12 + 2 + 1 + 1  # + the ray fan (11 by default): 57
 
+# AvoidEnv.term_sums: one column per weighted reward term (TASK_TERMS + REG_TERMS), then these
+PROGRESS_COL, COST_COL, COLLISION_COL = -3, -2, -1
+
 
 def avoid_policy_observation(env, rays_encoded: torch.Tensor, cfg: AvoidObsConfig | None = None) -> torch.Tensor:
   """The avoid policy's actor observation (N, 46 + R), the one layout every env feeds it:
@@ -134,8 +137,7 @@ class AvoidEnv(NavigationEnv):
     lim = self.sim.limits
     as_t = lambda x: torch.tensor(x, dtype=torch.float32, device=self.device)  # noqa: E731
     self.q_lower, self.q_upper, self.qd_lim, self.tau_lim = map(as_t, (lim.q_lower, lim.q_upper, lim.qd_max, lim.tau_max))
-    # one column per weighted term, then the goal-progress shaping, the cost and the collision cost
-    self.term_sums = torch.zeros(self.num_envs, len(R.TASK_TERMS + R.REG_TERMS) + 3, device=self.device)
+    self.term_sums = torch.zeros(self.num_envs, len(R.TASK_TERMS + R.REG_TERMS) - PROGRESS_COL, device=self.device)
     if self.env_cfg.obs.use_depth:
       self.depth_camera = DepthCamera(self.sim, self.env_cfg.depth)  # its constructor renders every world
     elif self.env_cfg.obs.ray_source == "depth":
@@ -165,7 +167,7 @@ class AvoidEnv(NavigationEnv):
       self.depth_camera.reset(mask)
 
   def _episode_end_extra(self) -> dict:
-    return {"cost": self.term_sums[:, -2].clone(), "collided": self.term_sums[:, -1] > 0}
+    return {"cost": self.term_sums[:, COST_COL].clone(), "collided": self.term_sums[:, COLLISION_COL] > 0}
 
   def _extra_state(self) -> dict:
     self._ensure_sensors()
@@ -177,7 +179,7 @@ class AvoidEnv(NavigationEnv):
   def _load_extra_state(self, state: dict) -> None:
     sums = state["term_sums"].to(self.device)
     if sums.shape[1] == self.term_sums.shape[1] - 1:  # saved before the goal-progress column existed
-      sums = torch.cat([sums[:, :-2], torch.zeros_like(sums[:, :1]), sums[:, -2:]], dim=1)
+      sums = torch.cat([sums[:, :COST_COL], torch.zeros_like(sums[:, :1]), sums[:, COST_COL:]], dim=1)
     if sums.shape != self.term_sums.shape:
       raise ValueError(f"env state term_sums has shape {tuple(sums.shape)}, expected {tuple(self.term_sums.shape)}")
     self.term_sums.copy_(sums)
@@ -248,17 +250,18 @@ class AvoidEnv(NavigationEnv):
                         R.termination_cost(terminated, time_out))
     names = R.TASK_TERMS + R.REG_TERMS
     step_terms = torch.stack([getattr(c, f"w_{n}") * terms[n] * scale for n in names]
-                             + [c.w_goal_progress * progress, cost, c_col], dim=1)
+                             + [c.w_goal_progress * progress, cost, c_col], dim=1)  # PROGRESS_COL, COST_COL, COLLISION_COL
     self.term_sums += step_terms
     done = terminated | time_out
     log = {}
     if bool(done.any()):
-      ended = self.term_sums[done].mean(dim=0)
+      sums_done = self.term_sums[done]
+      ended = sums_done.mean(dim=0)
       log = {f"/episode/rew_{n}": ended[i] for i, n in enumerate(names)}
       if c.w_goal_progress > 0.0:
-        log["/episode/rew_goal_progress"] = ended[-3]
-      log["/episode/cost"] = ended[-2]
+        log["/episode/rew_goal_progress"] = ended[PROGRESS_COL]
+      log["/episode/cost"] = ended[COST_COL]
       log["/episode/reached_goal"] = (self.d_goal[done] < self.task.goal_reached_radius).float().mean()
-      log["/episode/collided"] = self.term_sums[done][:, -1].gt(0).float().mean()
+      log["/episode/collided"] = sums_done[:, COLLISION_COL].gt(0).float().mean()
     log["/health/bad_worlds_total"] = self.sim.bad_counts.sum().float()
     return rew, cost, log
