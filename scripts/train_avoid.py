@@ -64,7 +64,7 @@ def _main(argv=None) -> dict:
   if args.eval_only:
     if not args.resume:
       raise ValueError("--eval-only needs --resume RUN")
-    return evaluate(run_dir, cfg, device, args.eval_episodes or 100)
+    return evaluate(run_dir, cfg, device, args.eval_episodes or 100, tracks_config=args.config)
   if rank == 0:
     snapshot_config(run_dir, args.config, cfg)
 
@@ -95,8 +95,9 @@ def _main(argv=None) -> dict:
 EVAL_SEED = 12345  # evaluation worlds never share the training seed
 
 
-def evaluate(run_dir: Path, cfg: TrainAvoidConfig, device: str, episodes: int) -> dict:
-  """Deterministic rollouts of the exported actor on fresh avoid tracks -> eval.json / eval.md."""
+def evaluate(run_dir: Path, cfg: TrainAvoidConfig, device: str, episodes: int, tracks_config: str | None = None) -> dict:
+  """Deterministic rollouts of the exported actor on fresh avoid tracks of `cfg` (with --eval-only: the
+  tracks of --config, so runs trained on different tracks can be compared on the same ones) -> eval.json / eval.md."""
   import torch
 
   policy_path = run_dir / "exported" / "policy.pt"
@@ -109,7 +110,7 @@ def evaluate(run_dir: Path, cfg: TrainAvoidConfig, device: str, episodes: int) -
   write_episodes_csv(episodes_data, run_dir / "eval.csv")
   summary = summarize(episodes_data)
   summary.update({"policy": str(policy_path), "policy_sha256": file_sha256(policy_path), "seed": EVAL_SEED,
-                  "device": device, "num_envs": env.num_envs, "cost_limit": cfg.train.get("algorithm", {})
+                  "device": device, "num_envs": env.num_envs, "tracks_config": tracks_config or "the run's own", "cost_limit": cfg.train.get("algorithm", {})
                   .get("safety_cfg", {}).get("lagrangian", {}).get("cost_limit")})
   (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
   (run_dir / "eval.md").write_text(format_markdown(summary, f"avoid policy, {run_dir.name}"))
