@@ -1,10 +1,11 @@
 """Configs: YAML -> typed dataclasses, with errors that name the file and the key."""
 
 import dataclasses
+from typing import Any
 
 import pytest
 
-from parkoursafe.config import ConfigError, bounded, choice, from_dict, load, to_dict
+from parkoursafe.config import ConfigError, base_chain, bounded, choice, from_dict, load, load_merged_yaml, to_dict
 from parkoursafe.sim.config import SimConfig
 
 
@@ -76,3 +77,127 @@ def test_required_keys_and_cross_field_checks():
     from_dict(Window, {"lo": 0.5, "hi": 0.1}, "x.yaml")
   with pytest.raises(ConfigError, match="'size': required key is missing"):
     from_dict(Needs, {}, "n.yaml")
+
+
+# ------------------------------------------------------------------------------ base + overrides
+@dataclasses.dataclass(frozen=True)
+class Inner:
+  a: int = bounded(1, 0, 10)
+  b: float = 2.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Outer:
+  inner: Inner = dataclasses.field(default_factory=Inner)
+  tags: tuple[str, ...] = ()
+  name: str | None = "x"
+  train: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+def _files(tmp_path, **texts):
+  """Writes name=text pairs (a '__' in the name is a '/': a subfolder) and returns their paths."""
+  paths = {}
+  for name, text in texts.items():
+    p = tmp_path / (name.replace("__", "/") + ".yaml")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(text)
+    paths[name] = p
+  return paths
+
+
+def test_base_merges_mappings_and_replaces_everything_else(tmp_path):
+  f = _files(tmp_path,
+    base="inner: {a: 3, b: 4.0}\ntags: [p, q]\nname: base\n"
+         "train: {algorithm: {lr: 0.1, gamma: 0.9, safety: {limit: 1}}, steps: 24}\n",
+    child="base: base.yaml\ninner: {a: 5}\ntags: [r]\nname: null\n"
+          "train: {algorithm: {lr: 0.2, safety: {start: 3}}}\n")
+  assert load_merged_yaml(f["child"]) == {
+    "inner": {"a": 5, "b": 4.0}, "tags": ["r"], "name": None,
+    "train": {"algorithm": {"lr": 0.2, "gamma": 0.9, "safety": {"limit": 1, "start": 3}}, "steps": 24}}
+  cfg = load(Outer, f["child"])
+  assert cfg == Outer(Inner(5, 4.0), ("r",), None, cfg.train) and cfg.train["algorithm"]["gamma"] == 0.9
+
+
+def test_two_level_chain_resolves_each_base_from_its_own_folder(tmp_path):
+  f = _files(tmp_path,
+    configs__sub__root="inner: {a: 1, b: 1.0}\ntags: [root]\n",
+    configs__mid="base: sub/root.yaml\ninner: {b: 2.0}\nname: mid\n",
+    other__top="base: ../configs/mid.yaml\ninner: {a: 7}\n")
+  assert to_dict(load(Outer, f["other__top"])) == {
+    "inner": {"a": 7, "b": 2.0}, "tags": ["root"], "name": "mid", "train": {}}
+  mid = tmp_path / "other" / ".." / "configs" / "mid.yaml"  # as named: relative to the child's folder
+  assert base_chain(f["other__top"]) == [mid, mid.parent / "sub" / "root.yaml"]
+  absolute = _files(tmp_path, abs=f"base: {f['configs__mid'].resolve()}\n")["abs"]
+  assert load(Outer, absolute).name == "mid"
+
+
+def test_delete_removes_an_inherited_key(tmp_path):
+  f = _files(tmp_path, base="train: {lagrangian: {lr: 0.03, init: 0.1}}\n",
+             child="base: base.yaml\ntrain:\n  lagrangian:\n    lr: !delete\n    method: pid\n",
+             typo="base: base.yaml\ntrain:\n  lagrangian:\n    lrr: !delete\n")
+  assert load_merged_yaml(f["child"])["train"] == {"lagrangian": {"init": 0.1, "method": "pid"}}
+  with pytest.raises(ConfigError) as err:
+    load_merged_yaml(f["typo"])
+  assert err.value.source == str(f["typo"]) and err.value.key == "train.lagrangian.lrr"
+
+
+def test_a_deleted_required_key_is_blamed_on_the_file_that_deleted_it(tmp_path):
+  @dataclasses.dataclass(frozen=True)
+  class Needs:
+    size: int
+    extra: int = 0
+
+  f = _files(tmp_path, root="size: 3\n", mid="base: root.yaml\nsize: !delete\n", top="base: mid.yaml\nextra: 1\n")
+  with pytest.raises(ConfigError, match="required key is missing") as err:
+    load(Needs, f["top"])
+  assert (err.value.source, err.value.key) == (f"{f['mid']} (via base of {f['top']})", "size")
+
+
+def test_base_errors_name_the_child_and_key_base(tmp_path):
+  f = _files(tmp_path, missing="base: nope.yaml\n", number="base: 3\n",
+             a="base: b.yaml\n", b="base: a.yaml\n", bad_yaml="pd: [\n", uses_bad="base: bad_yaml.yaml\n")
+  with pytest.raises(ConfigError, match="base file not found") as err:
+    load(Outer, f["missing"])
+  assert (err.value.source, err.value.key) == (str(f["missing"]), "base")
+  with pytest.raises(ConfigError, match="expected a path string, got 3") as err:
+    load(Outer, f["number"])
+  assert err.value.key == "base"
+  with pytest.raises(ConfigError) as err:
+    load(Outer, f["a"])
+  assert err.value.key == "base" and f"cycle of bases: {f['a']} -> {f['b']} -> {f['a']}" in str(err.value)
+  with pytest.raises(ConfigError, match="invalid YAML") as err:
+    load(Outer, f["uses_bad"])
+  assert err.value.source == f"{f['bad_yaml']} (via base of {f['uses_bad']})"
+
+
+def test_errors_name_the_file_that_set_the_key(tmp_path):
+  f = _files(tmp_path,
+    root="inner: {a: 11}\n",                                    # out of range, set in the base's base
+    mid="base: root.yaml\ntags: [ok]\ninner: {b: fast}\n",       # wrong type, set in the base
+    top="base: mid.yaml\ninner: {c: 1}\n",                       # unknown key, set in the top file
+    fixed="base: mid.yaml\ninner: {a: 2, b: 3.0}\n")             # overrides both bad values
+  with pytest.raises(ConfigError) as err:
+    load(Outer, f["top"])
+  assert (err.value.source, err.value.key) == (str(f["top"]), "inner.c")
+  f["top"].write_text("base: mid.yaml\n")
+  with pytest.raises(ConfigError, match="expected a number") as err:
+    load(Outer, f["top"])
+  assert (err.value.source, err.value.key) == (f"{f['mid']} (via base of {f['top']})", "inner.b")
+  f["mid"].write_text("base: root.yaml\n")
+  with pytest.raises(ConfigError, match="outside the allowed range") as err:
+    load(Outer, f["top"])
+  assert err.value.source == f"{f['root']} (via base of {f['mid']}, base of {f['top']})"
+  assert str(err.value).startswith(f"{f['root']} (via base of {f['mid']}, base of {f['top']}): key 'inner.a'")
+  assert load(Outer, f["fixed"]).inner == Inner(2, 3.0)
+
+
+def test_a_replaced_value_is_blamed_on_the_file_that_replaced_it(tmp_path):
+  # the base's list items were fine; the child's replacement list holds the bad item
+  f = _files(tmp_path, base="tags: [a, b]\ninner: {a: 1}\n", child="base: base.yaml\ntags: [a, 3]\ninner: 4\n")
+  with pytest.raises(ConfigError) as err:
+    load(Outer, f["child"])
+  assert (err.value.source, err.value.key) == (str(f["child"]), "inner")
+  f["child"].write_text("base: base.yaml\ntags: [a, 3]\n")
+  with pytest.raises(ConfigError) as err:
+    load(Outer, f["child"])
+  assert (err.value.source, err.value.key) == (str(f["child"]), "tags[1]")

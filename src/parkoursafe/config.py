@@ -4,6 +4,11 @@ Every config is a frozen dataclass. A field may carry ``metadata={"range": (lo, 
 (inclusive, either end ``None``) or ``metadata={"choices": (...)}``. Loading rejects
 unknown keys, wrong types and out-of-range values with a :class:`ConfigError` that names
 the file and the dotted key, so a typo in a YAML file never silently becomes a default.
+
+A file may start from another: ``base: other.yaml`` (relative to the file's folder) loads
+``other.yaml`` first (recursively), then merges the file over it: mappings key by key, any
+other value (scalar, list, null) replaces the base's. ``key: !delete`` removes an inherited
+key. An invalid merged value is reported with the file that set it.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ class ConfigError(ValueError):
   """A config value is missing, unknown, of the wrong type or out of range."""
 
   def __init__(self, source: str, key: str, message: str):
-    self.source, self.key = source, key
+    self.source, self.key, self.message = source, key, message
     super().__init__(f"{source}: key '{key}': {message}")
 
 
@@ -146,18 +151,143 @@ def from_dict(cls: type[T], data: dict | None, source: str = "<dict>") -> T:
   return _from_dict(cls, data or {}, source)
 
 
-def load(cls: type[T], path: str | Path) -> T:
-  """Loads a YAML file into ``cls``; errors name the file and the key."""
+BASE_KEY = "base"
+
+
+class _Delete:
+  """The value of ``key: !delete``: removes the key inherited from the base."""
+
+  def __repr__(self):
+    return "!delete"
+
+
+DELETE = _Delete()
+
+
+class _Loader(yaml.SafeLoader):
+  pass
+
+
+_Loader.add_constructor("!delete", lambda loader, node: DELETE)
+
+
+@dataclasses.dataclass
+class _Merged:
+  data: dict
+  origins: dict[str, str]  # dotted key -> description of the file that set it
+  files: list[Path]  # the file, then its base, the base's base, ...
+
+
+def _read_mapping(path: Path, source: str) -> dict:
+  try:
+    data = yaml.load(path.read_text(), Loader=_Loader)
+  except yaml.YAMLError as e:
+    raise ConfigError(source, "<file>", f"invalid YAML: {e}") from None
+  if data is not None and not isinstance(data, dict):
+    raise ConfigError(source, "<root>", f"expected a mapping at the top level, got {type(data).__name__}")
+  return data or {}
+
+
+def _base_path(path: Path, base: Any, source: str, chain: list[Path]) -> Path:
+  """The file named by ``base:``, relative to the folder of the file that names it; ``chain``: the
+  files read so far, the top one first (a base among them would be a cycle)."""
+  if not isinstance(base, str) or not base:
+    raise ConfigError(source, BASE_KEY, f"expected a path string, got {base!r}")
+  base_path = path.parent / base  # an absolute `base` replaces path.parent
+  if not base_path.is_file():
+    raise ConfigError(source, BASE_KEY, f"base file not found: {base_path}")
+  if base_path.resolve() in [p.resolve() for p in chain]:
+    names = " -> ".join(str(p) for p in [*chain, base_path])
+    raise ConfigError(source, BASE_KEY, f"cycle of bases: {names}")
+  return base_path
+
+
+def _describe(path: Path, children: list[Path]) -> str:
+  """How errors name a file: a base also names the files it is the base of."""
+  if not children:
+    return str(path)
+  return f"{path} (via base of " + ", base of ".join(str(c) for c in reversed(children)) + ")"
+
+
+def _within(key: str, prefix: str) -> bool:
+  """Whether dotted ``key`` is ``prefix`` or lies inside it (``prefix.x``, ``prefix[0]``)."""
+  return key == prefix or key.startswith((prefix + ".", prefix + "["))
+
+
+def _forget(origins: dict[str, str], key: str) -> None:
+  for k in [k for k in origins if _within(k, key)]:
+    del origins[k]
+
+
+def _merge(base: dict, child: dict, source: str, origins: dict[str, str], prefix: str = "") -> dict:
+  """``child`` over ``base`` (neither is modified); records in ``origins`` which keys ``source`` set."""
+  out = dict(base)
+  for k, v in child.items():
+    key = prefix + str(k)
+    if v is DELETE:
+      if k not in out:
+        raise ConfigError(source, key, "!delete of a key that no base sets")
+      del out[k]
+      _forget(origins, key)
+      origins[key] = source  # "required key is missing" then names the file that deleted it
+    elif isinstance(v, dict) and isinstance(out.get(k), dict):
+      out[k] = _merge(out[k], v, source, origins, key + ".")
+    else:
+      _forget(origins, key)
+      origins[key] = source
+      # a new mapping still goes through _merge: a !delete inside it has nothing to delete
+      out[k] = _merge({}, v, source, origins, key + ".") if isinstance(v, dict) else v
+  return out
+
+
+def _merge_file(path: Path, children: list[Path] | None = None) -> _Merged:
+  """Reads ``path`` and, recursively, its bases; ``children``: the files ``path`` is the base of."""
+  children = children or []
+  source = _describe(path, children)
+  data = _read_mapping(path, source)
+  if BASE_KEY in data:
+    base_path = _base_path(path, data.pop(BASE_KEY), source, [*children, path])
+    merged = _merge_file(base_path, [*children, path])
+  else:
+    merged = _Merged({}, {}, [])
+  merged.data = _merge(merged.data, data, source, merged.origins)
+  merged.files.insert(0, path)
+  return merged
+
+
+def _origin(origins: dict[str, str], key: str, default: str) -> str:
+  """The file that set ``key`` or the nearest mapping above it (the longest recorded prefix)."""
+  best = max((k for k in origins if _within(key, k)), key=len, default=None)
+  return default if best is None else origins[best]
+
+
+def _existing_file(path: str | Path) -> Path:
   path = Path(path)
   if not path.is_file():
     raise FileNotFoundError(f"config file not found: {path}")
+  return path
+
+
+def load_merged_yaml(path: str | Path) -> dict:
+  """The mapping of a YAML config file with its bases merged in (``base`` removed)."""
+  return _merge_file(_existing_file(path)).data
+
+
+def base_chain(path: str | Path) -> list[Path]:
+  """The bases of a config file: its base first, then the base's base, ..."""
+  return _merge_file(_existing_file(path)).files[1:]
+
+
+def load(cls: type[T], path: str | Path) -> T:
+  """Loads a YAML file (and its bases) into ``cls``; errors name the file that set the key."""
+  path = _existing_file(path)
+  merged = _merge_file(path)
   try:
-    data = yaml.safe_load(path.read_text())
-  except yaml.YAMLError as e:
-    raise ConfigError(str(path), "<file>", f"invalid YAML: {e}") from None
-  if data is not None and not isinstance(data, dict):
-    raise ConfigError(str(path), "<root>", f"expected a mapping at the top level, got {type(data).__name__}")
-  return _from_dict(cls, data or {}, str(path))
+    return _from_dict(cls, merged.data, str(path))
+  except ConfigError as e:
+    if e.source != str(path):  # raised by a __post_init__ with its own source
+      raise
+    raise ConfigError(_origin(merged.origins, e.key, str(path)), e.key, e.message) from None
 
 
 def to_dict(obj: Any) -> dict:
