@@ -1,9 +1,11 @@
 """Configs: YAML -> typed dataclasses, with errors that name the file and the key."""
 
 import dataclasses
+import json
 from typing import Any
 
 import pytest
+import yaml
 
 from parkoursafe.config import ConfigError, base_chain, bounded, choice, from_dict, load, load_merged_yaml, to_dict
 from parkoursafe.sim.config import SimConfig
@@ -201,3 +203,21 @@ def test_a_replaced_value_is_blamed_on_the_file_that_replaced_it(tmp_path):
   with pytest.raises(ConfigError) as err:
     load(Outer, f["child"])
   assert (err.value.source, err.value.key) == (str(f["child"]), "tags[1]")
+
+
+def test_snapshot_config_writes_the_merged_config_on_its_own(tmp_path):
+  from parkoursafe.train_common import snapshot_config
+
+  f = _files(tmp_path, configs__base="inner: {a: 3, b: 4.0}\ntags: [p]\ntrain: {algorithm: {lr: 0.1, gamma: 0.9}}\n",
+             configs__child="base: base.yaml\ninner: {a: 5}\ntrain: {algorithm: {lr: 0.2}}\n")
+  cfg = load(Outer, f["configs__child"])
+  run_dir = tmp_path / "run"
+  run_dir.mkdir()
+  snapshot_config(run_dir, str(f["configs__child"]), cfg)
+  f["configs__base"].unlink()  # the run folder must not need the base any more
+  text = (run_dir / "config.yaml").read_text()
+  assert text.startswith(f"# {f['configs__child']} with its bases merged in\n"
+                         f"# base chain: {f['configs__child']} -> {f['configs__base']}\n")
+  assert "base" not in yaml.safe_load(text) and load(Outer, run_dir / "config.yaml") == cfg
+  assert load_merged_yaml(run_dir / "config.yaml")["train"] == {"algorithm": {"lr": 0.2, "gamma": 0.9}}
+  assert json.loads((run_dir / "config_resolved.json").read_text()) == to_dict(cfg)

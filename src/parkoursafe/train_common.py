@@ -7,10 +7,11 @@ import dataclasses
 import datetime
 import json
 import os
-import shutil
 from pathlib import Path
 
-from parkoursafe.config import to_dict
+import yaml
+
+from parkoursafe.config import base_chain, load_merged_yaml, to_dict
 
 
 def add_common_args(ap: argparse.ArgumentParser, default_config: str, default_root: str) -> None:
@@ -58,11 +59,21 @@ def run_folder(args) -> Path:
 
 
 def snapshot_config(run_dir: Path, config_path: str, cfg) -> None:
-  """Keeps the YAML as given and the fully resolved config beside the checkpoints."""
+  """Keeps the YAML as given, its bases merged in (a run folder must not depend on files
+  elsewhere), and the fully resolved config beside the checkpoints."""
   target = run_dir / "config.yaml"
   if not target.exists():
-    shutil.copyfile(config_path, target)
+    target.write_text(merged_config_text(config_path))
   (run_dir / "config_resolved.json").write_text(json.dumps(to_dict(cfg), indent=2, default=str))
+
+
+def merged_config_text(config_path: str | Path) -> str:
+  """The config file as YAML with its bases merged in, under a comment naming where it came from."""
+  header = f"# {config_path}"
+  bases = base_chain(config_path)
+  if bases:
+    header += " with its bases merged in\n# base chain: " + " -> ".join(map(str, [config_path, *bases]))
+  return header + "\n" + yaml.safe_dump(load_merged_yaml(config_path), sort_keys=False, default_flow_style=None)
 
 
 def override_num_envs(cfg, num_envs: int | None):
