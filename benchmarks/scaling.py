@@ -70,7 +70,9 @@ def steps_per_iteration(task: str, cfg: dict) -> int:
 
 
 def write_config(task: str, preset: str, folder: Path) -> tuple[Path, dict]:
-  cfg = yaml.safe_load((ROOT / TASKS[task][1]).read_text())
+  from parkoursafe.config import load_merged_yaml
+
+  cfg = load_merged_yaml(ROOT / TASKS[task][1])  # merged: the copy is written to another folder
   if preset == "tiny":
     cfg = tiny(task, cfg)
   quiet = cfg["distill"] if task == "student" else cfg["train"]
