@@ -1,5 +1,6 @@
 """scripts/train_avoid.py end to end on CPU: trains, checkpoints, exports, resumes exactly."""
 
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -81,3 +82,41 @@ def test_bad_resume_and_existing_run_fail_loudly(small_config, tmp_path):
   (bad / "model_3.pt").write_bytes(b"not a checkpoint")
   with pytest.raises(Exception, match="(?i)checkpoint"):
     run(mod, "--config", small_config, "--device", "cpu", "--resume", bad, "--iterations", 4)
+
+
+# The avoid variants were full copies until they inherited from each other with `base:`; the
+# conversion changed no value. Editing a config on purpose later: move the commit forward.
+FULL_COPIES_COMMIT = "65550b417bdaa799dadcd9967e91f2d0d9237643"
+INHERITING = ["train_avoid_curriculum.yaml", "train_avoid_paper_curriculum.yaml", "train_avoid_penalty.yaml",
+              "train_avoid_penalty_curriculum.yaml", "train_avoid_penalty_curriculum_std05.yaml",
+              "train_avoid_pid.yaml", "train_avoid_progress.yaml", "train_avoid_progress_wide.yaml"]
+
+
+def git_show(spec: str) -> str | None:
+  try:
+    return subprocess.run(["git", "-C", str(ROOT), "show", spec], capture_output=True, text=True, check=True).stdout
+  except (OSError, subprocess.CalledProcessError):
+    return None
+
+
+@pytest.mark.parametrize("name", INHERITING)
+def test_inheriting_configs_resolve_as_their_full_copies(name, tmp_path):
+  from parkoursafe.config import base_chain, load, to_dict
+
+  old = git_show(f"{FULL_COPIES_COMMIT}:configs/{name}")
+  if old is None:
+    pytest.skip("no git history here (e.g. a copied working tree)")
+  (tmp_path / name).write_text(old)
+  cls = load_script().TrainAvoidConfig
+  new = ROOT / "configs" / name
+  assert base_chain(new), f"{name} no longer inherits"
+  assert to_dict(load(cls, new)) == to_dict(load(cls, tmp_path / name))
+
+
+def test_shipped_avoid_snapshot_is_what_its_config_resolves_to():
+  # assets/policies/avoid/config.yaml: the full train_avoid_progress.yaml the shipped policy was trained with
+  from parkoursafe.config import load
+
+  cls = load_script().TrainAvoidConfig
+  shipped = load(cls, ROOT / "assets" / "policies" / "avoid" / "config.yaml")
+  assert load(cls, ROOT / "configs" / "train_avoid_progress.yaml") == shipped
