@@ -86,10 +86,12 @@ def test_bad_resume_and_existing_run_fail_loudly(small_config, tmp_path):
 
 # The avoid variants were full copies until they inherited from each other with `base:`; the
 # conversion changed no value. Editing a config on purpose later: move the commit forward.
-FULL_COPIES_COMMIT = "65550b417bdaa799dadcd9967e91f2d0d9237643"
+FULL_COPIES_COMMIT = "e9e6c4754a8424db57f67a720c97c5024b5d3125"
 INHERITING = ["train_avoid_curriculum.yaml", "train_avoid_paper_curriculum.yaml", "train_avoid_penalty.yaml",
               "train_avoid_penalty_curriculum.yaml", "train_avoid_penalty_curriculum_std05.yaml",
-              "train_avoid_pid.yaml", "train_avoid_progress.yaml", "train_avoid_progress_wide.yaml"]
+              "train_avoid_pid.yaml", "train_avoid_progress.yaml", "train_avoid_progress_wide.yaml",
+              "train_avoid_progress_std03.yaml", "train_avoid_progress_wide_std03.yaml",
+              "train_avoid_progress_std02_lmax2.yaml"]
 
 
 def git_show(spec: str) -> str | None:
