@@ -65,6 +65,7 @@ def test_train_checkpoint_export_and_exact_resume(small_config, tmp_path):
   # evaluation of the exported policy: every metric with its CI and the episode count
   ev = run(mod, *common, "--resume", run_dir, "--eval-only", "--eval-episodes", 3)
   assert ev["episodes"] == 3 and len(ev["success_rate"]) == 3 and len(ev["policy_sha256"]) == 64
+  assert ev["tracks_config"] == str(small_config), "the eval must say whose tracks it ran on"
   assert (run_dir / "eval.json").exists() and "95 %" in (run_dir / "eval.md").read_text()
   assert len((run_dir / "eval.csv").read_text().splitlines()) == 1 + 3
 
