@@ -161,3 +161,19 @@ def test_apng_and_bar_chart(tmp_path):
   img = read_png(q)
   assert img.shape == (2 * (28 + 2 * 18 + 8), 720, 3)
   assert (img == (70, 130, 200)).all(axis=-1).any()  # bars drawn
+
+
+def test_evaluation_env_passes_avoid_actions_unclipped():
+  # the avoid policy trains without a clip (a quarter of its action components exceed 1.2); the
+  # evaluation env hosts it beside the parkour policy, whose runtime clips at 1.2 itself
+  from parkoursafe.eval.config import load_suite
+  from parkoursafe.eval.navigation import NavigationEvalEnv, suite_env_config
+
+  cfg = load_eval_config(ROOT / "configs" / "eval" / "default.yaml")
+  suite = load_suite(ROOT / cfg.suites[0])
+  env_cfg = suite_env_config(cfg, suite, 2)
+  env = NavigationEvalEnv(env_cfg, episode_schedule(0, 4, 2, 1), cfg.goal_radius, cfg.skip_passed_waypoints,
+                          device="cpu")
+  actions = torch.full((2, 12), 3.0)
+  env.step(actions)
+  assert torch.equal(env.actions, actions)

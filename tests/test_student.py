@@ -272,3 +272,22 @@ def test_student_needs_a_teacher_and_depth(configs, tmp_path):
   with pytest.raises(ValueError, match="use_depth"):
     mod.main(["--phase", "student", "--config", str(tmp_path / "nodepth.yaml"), "--device", "cpu",
               "--run-root", str(tmp_path), "--teacher", str(tmp_path)])
+
+
+def test_parkour_runtime_clips_its_actions_as_its_training_env(tmp_path):
+  # the runtime, not the env, clips: an evaluation env hosts the unclipped avoid policy as well
+  from parkoursafe.envs.parkour import ParkourTaskConfig
+  from parkoursafe.rl.student import PARKOUR_CLIP_ACTIONS
+
+  assert PARKOUR_CLIP_ACTIONS == ParkourTaskConfig().clip_actions
+  lin = torch.nn.Linear(4, 12)
+  with torch.no_grad():
+    lin.weight.zero_()
+    lin.bias.copy_(torch.linspace(-3.0, 3.0, 12))
+  path = tmp_path / "policy.pt"
+  torch.jit.script(lin).save(str(path))
+  obs = {"proprio": torch.zeros(2, 4)}
+  clipped = ParkourPolicy.load(path, teacher_groups=("proprio",)).act(obs)
+  assert torch.allclose(clipped[0], torch.linspace(-3.0, 3.0, 12).clamp(-1.2, 1.2))
+  raw = ParkourPolicy(teacher=torch.jit.load(str(path)), teacher_groups=["proprio"], clip_actions=None).act(obs)
+  assert raw.abs().max() == pytest.approx(3.0)

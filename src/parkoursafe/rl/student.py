@@ -169,6 +169,12 @@ def export_student(actor: StudentActor, folder: str | os.PathLike) -> dict[str, 
 
 
 # ------------------------------------------------------------------------------------------ runtime
+# The clip of the parkour training env (ParkourTaskConfig.clip_actions, Extreme Parkour's 1.2). The runtime
+# applies it itself: an env that hosts several policies (evaluation, selector) must not clip them all
+# alike -- the avoid policy trains unclipped, and a quarter of its action components exceed 1.2.
+PARKOUR_CLIP_ACTIONS = 1.2
+
+
 class ParkourPolicy:
   """The parkour policy for closed-loop use (selector, evaluation): batched, no host syncs.
 
@@ -179,10 +185,14 @@ class ParkourPolicy:
 
   Teacher fallback (``ParkourPolicy.teacher(path, obs_groups)``): a TorchScript teacher export fed the
   concatenated groups; it has no depth latent, so ``depth_latent`` and ``latent_dim`` raise.
+
+  Actions are clipped to +-``clip_actions`` (None: not clipped), as the parkour training env does.
   """
 
-  def __init__(self, actor: StudentActor | None = None, teacher=None, teacher_groups=None, device="cpu"):
+  def __init__(self, actor: StudentActor | None = None, teacher=None, teacher_groups=None, device="cpu",
+               clip_actions: float | None = PARKOUR_CLIP_ACTIONS):
     self.device = torch.device(device)
+    self.clip_actions = clip_actions
     self.actor, self._teacher, self._teacher_groups = actor, teacher, list(teacher_groups or [])
     self.is_student = actor is not None
     self._hidden: torch.Tensor | None = None
@@ -238,12 +248,14 @@ class ParkourPolicy:
   @torch.no_grad()
   def act(self, obs: TensorDict) -> torch.Tensor:
     if not self.is_student:
-      return self._teacher(torch.cat([obs[g] for g in self._teacher_groups], dim=1))
-    proprio, depth = obs["proprio"], obs["depth"]
-    if self._hidden is None or self._hidden.shape[0] != proprio.shape[0]:
-      self._hidden = self.actor.initial_hidden(proprio.shape[0], proprio.device)
-    actions, self.last_yaw, self._hidden, self._latent = self.actor(depth, proprio, self._hidden)
-    return actions
+      actions = self._teacher(torch.cat([obs[g] for g in self._teacher_groups], dim=1))
+    else:
+      proprio, depth = obs["proprio"], obs["depth"]
+      if self._hidden is None or self._hidden.shape[0] != proprio.shape[0]:
+        self._hidden = self.actor.initial_hidden(proprio.shape[0], proprio.device)
+      actions, self.last_yaw, self._hidden, self._latent = self.actor(depth, proprio, self._hidden)
+    c = self.clip_actions
+    return actions if c is None else torch.clamp(actions, -c, c)
 
   def reset(self, dones: torch.Tensor | None = None) -> None:
     """Zeroes the recurrent state of the worlds where `dones` is True (all worlds for None)."""
