@@ -117,9 +117,10 @@ def test_inheriting_configs_resolve_as_their_full_copies(name, tmp_path):
 
 
 def test_shipped_avoid_snapshot_is_what_its_config_resolves_to():
-  # assets/policies/avoid/config.yaml: the full train_avoid_progress.yaml the shipped policy was trained with
+  # assets/policies/avoid/config.yaml: the full train_avoid_progress_std03.yaml of the shipped policy's
+  # last training stages (its first 650 iterations ran train_avoid_progress.yaml, without the std clamp)
   from parkoursafe.config import load
 
   cls = load_script().TrainAvoidConfig
   shipped = load(cls, ROOT / "assets" / "policies" / "avoid" / "config.yaml")
-  assert load(cls, ROOT / "configs" / "train_avoid_progress.yaml") == shipped
+  assert load(cls, ROOT / "configs" / "train_avoid_progress_std03.yaml") == shipped

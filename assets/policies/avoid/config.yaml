@@ -1,7 +1,5 @@
-# As configs/train_avoid_penalty_curriculum_std05.yaml plus the goal-progress shaping (not in the paper,
-# rewards.goal_progress): 5 per metre gained towards the goal, paid back when moving away. The
-# first GPU runs learned to run 4-6 m/s past the goal; the Eq. 12 goal terms are paid only in the last
-# 2 s, too late to be seen through gamma = 0.99 at 50 Hz when the robot runs past at t ~ 2 s.
+# configs/train_avoid_progress_std03.yaml with its bases merged in
+# base chain: configs/train_avoid_progress_std03.yaml -> configs/train_avoid_progress.yaml -> configs/train_avoid_penalty_curriculum_std05.yaml -> configs/train_avoid_penalty_curriculum.yaml -> configs/train_avoid_paper_curriculum.yaml -> configs/train_avoid.yaml
 iterations: 1500
 env:
   num_envs: 4096
@@ -12,7 +10,7 @@ env:
     num_variants: 128
     seed: 0
     terrain:
-      max_boxes: 4                # one obstacle per track: few slots keep the broadphase cheap
+      max_boxes: 4
       obstacle_track:
         num_obstacles: 1
         width: [0.4, 0.8]
@@ -20,32 +18,25 @@ env:
         x_range: [3.0, 5.2]
         y_offset: [-0.3, 0.3]
         goal_x: 8.0
-  reward:
-    # legged_gym's only_positive_rewards: the first CPU run (assets/policies/avoid_cpu64_untrained)
-    # learned to dive because its per-step reward was negative and a fall ended it
-    only_positive_rewards: false
-    termination_penalty: 20.0     # a fall never pays, whatever lambda is (not in the paper)
-    w_goal_progress: 5.0          # telescopes to 5 x (start distance - end distance): 40 for the whole 8 m
-  task:
-    episode_length_s: 9.0
-    timer_randomization_s: 2.0
-    terminate_on_trunk_contact: true
-  rays:
-    num_rays: 11
-    fov_deg: 90.0
-    min_range: 0.1
-    max_range: 6.0
+  reward: {only_positive_rewards: false, termination_penalty: 20.0, w_goal_progress: 5.0}
+  task: {episode_length_s: 9.0, timer_randomization_s: 2.0, terminate_on_trunk_contact: true}
+  rays: {num_rays: 11, fov_deg: 90.0, min_range: 0.1, max_range: 6.0}
 train:
   seed: 0
   num_steps_per_env: 24
   save_interval: 50
-  obs_groups: {actor: [policy], critic: [critic]}
+  obs_groups:
+    actor: [policy]
+    critic: [critic]
   actor:
     class_name: MLPModel
     hidden_dims: [512, 256, 128]
     activation: elu
     obs_normalization: false
-    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.5}
+    distribution_cfg:
+      class_name: GaussianDistribution
+      init_std: 0.5
+      std_range: [0.05, 0.3]
   critic:
     class_name: MLPModel
     hidden_dims: [512, 256, 128]
@@ -69,10 +60,6 @@ train:
     safety_cfg:
       cost_gamma: 0.99
       cost_lam: 0.95
-      cost_advantage_normalization: center   # OmniSafe: no unit-variance noise when an iteration has no cost
-      # costs are 0/1 per step and a failure ends the episode, so episode costs are small integers:
-      # 25 (OmniSafe's default for 1000-step tasks) would never bind and lets the policy end its
-      # episodes on purpose (cost 1). 0.5 allows about one failure in two episodes at most.
-      lagrangian: {init: 0.001, lr: 0.035, cost_limit: 0.5, cost_limit_start: 5.0, cost_limit_anneal_updates: 400}
-      # with the limit binding from the start (0.5), a CPU run's lambda reached 9 while the exploring
-      # policy still stumbled (episode cost 1.3-3) and it learned to stand still; a loose limit first:
+      cost_advantage_normalization: center
+      lagrangian: {init: 0.001, lr: 0.035, cost_limit: 0.5, cost_limit_start: 5.0,
+        cost_limit_anneal_updates: 400}
