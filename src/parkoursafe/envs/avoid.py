@@ -26,6 +26,7 @@ from parkoursafe.envs import rewards as R
 from parkoursafe.envs.nav import NavigationEnv, NavTaskConfig
 from parkoursafe.robot.a1 import RobotConfig, default_joint_pos
 from parkoursafe.sensors import ContactSensor, ContactSensorConfig, DepthCamera, DepthCameraConfig, RayFan, RayFanConfig
+from parkoursafe.sensors.contacts import COLLISION_GROUPS
 from parkoursafe.sim.config import SimConfig
 from parkoursafe.terrain.config import TerrainBankConfig
 
@@ -63,6 +64,8 @@ AVOID_OBS_DIM = 3 + 3 + 12 + 12 + 12 + 2 + 1 + 1  # + the ray fan (11 by default
 
 # AvoidEnv.term_sums: one column per weighted reward term (TASK_TERMS + REG_TERMS), then these
 PROGRESS_COL, COST_COL, COLLISION_COL = -3, -2, -1
+# AvoidEnv.cost_sources: this step's contact flags behind the cost, one column each
+COST_SOURCES = (*COLLISION_GROUPS, "foot_side")
 
 
 def avoid_policy_observation(env, rays_encoded: torch.Tensor, cfg: AvoidObsConfig | None = None) -> torch.Tensor:
@@ -138,6 +141,7 @@ class AvoidEnv(NavigationEnv):
     as_t = lambda x: torch.tensor(x, dtype=torch.float32, device=self.device)  # noqa: E731
     self.q_lower, self.q_upper, self.qd_lim, self.tau_lim = map(as_t, (lim.q_lower, lim.q_upper, lim.qd_max, lim.tau_max))
     self.term_sums = torch.zeros(self.num_envs, len(R.TASK_TERMS + R.REG_TERMS) - PROGRESS_COL, device=self.device)
+    self.cost_sources = torch.zeros(self.num_envs, len(COST_SOURCES), dtype=torch.bool, device=self.device)
     if self.env_cfg.obs.use_depth:
       self.depth_camera = DepthCamera(self.sim, self.env_cfg.depth)  # its constructor renders every world
     elif self.env_cfg.obs.ray_source == "depth":
@@ -248,6 +252,8 @@ class AvoidEnv(NavigationEnv):
     c_col = R.collision_cost(self.contacts.body_collision)
     cost = R.total_cost(c_col, R.feet_collision_cost(self.contacts.foot_side_contact),
                         R.termination_cost(terminated, time_out))
+    # this step's contacts by source (COST_SOURCES), read before the resets re-sense the ended worlds
+    self.cost_sources = torch.cat([self.contacts.body_collision, self.contacts.foot_side_contact.any(1, keepdim=True)], 1)
     names = R.TASK_TERMS + R.REG_TERMS
     step_terms = torch.stack([getattr(c, f"w_{n}") * terms[n] * scale for n in names]
                              + [c.w_goal_progress * progress, cost, c_col], dim=1)  # PROGRESS_COL, COST_COL, COLLISION_COL
