@@ -268,14 +268,21 @@ def _existing_file(path: str | Path) -> Path:
   return path
 
 
+def read_merged_yaml(path: str | Path) -> tuple[dict, list[Path]]:
+  """One read of a config file and its bases: the merged mapping (``base`` removed) and the bases,
+  its base first, then the base's base, ..."""
+  merged = _merge_file(_existing_file(path))
+  return merged.data, merged.files[1:]
+
+
 def load_merged_yaml(path: str | Path) -> dict:
   """The mapping of a YAML config file with its bases merged in (``base`` removed)."""
-  return _merge_file(_existing_file(path)).data
+  return read_merged_yaml(path)[0]
 
 
 def base_chain(path: str | Path) -> list[Path]:
   """The bases of a config file: its base first, then the base's base, ..."""
-  return _merge_file(_existing_file(path)).files[1:]
+  return read_merged_yaml(path)[1]
 
 
 def load(cls: type[T], path: str | Path) -> T:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import yaml
 
-from parkoursafe.config import base_chain, load_merged_yaml, to_dict
+from parkoursafe.config import read_merged_yaml, to_dict
 
 
 def add_common_args(ap: argparse.ArgumentParser, default_config: str, default_root: str) -> None:
@@ -69,11 +69,11 @@ def snapshot_config(run_dir: Path, config_path: str, cfg) -> None:
 
 def merged_config_text(config_path: str | Path) -> str:
   """The config file as YAML with its bases merged in, under a comment naming where it came from."""
+  data, bases = read_merged_yaml(config_path)  # one read of the file and its bases
   header = f"# {config_path}"
-  bases = base_chain(config_path)
   if bases:
     header += " with its bases merged in\n# base chain: " + " -> ".join(map(str, [config_path, *bases]))
-  return header + "\n" + yaml.safe_dump(load_merged_yaml(config_path), sort_keys=False, default_flow_style=None)
+  return header + "\n" + yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
 
 
 def override_num_envs(cfg, num_envs: int | None):
