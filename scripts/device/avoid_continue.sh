@@ -24,8 +24,7 @@ AVOID_EVAL=0 TEACHER_EVAL=${TEACHER_EVAL:-600} NO_TAR=1 bash scripts/device/trai
 stage "trainings done"
 if [ -n "${TEACHER:-}" ]; then
   IFS=: read -r _ tname _ <<< "$TEACHER"
-  c=$(ls -1v "$RUNS"/parkour_teacher/"$tname"/model_*.pt 2>/dev/null | tail -1)
-  mkdir -p /tmp/pipe/big && [ -n "$c" ] && split -b 15M -d "$c" "/tmp/pipe/big/${tname}_$(basename "$c" .pt).part"
+  split_latest_checkpoint "$RUNS/parkour_teacher/$tname" "$tname"
   stage "teacher checkpoint split: $(ls /tmp/pipe/big | tr '\n' ' ')"
 fi
 # every avoid run on the same tracks (EVAL_CONFIG, default the shipped policy's config), side by side

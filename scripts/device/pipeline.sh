@@ -24,10 +24,8 @@ read -r -a avoid_jobs <<< "${AVOID_JOBS:-avoid:configs/train_avoid_progress.yaml
 AVOID_EVAL=${AVOID_EVAL:-512} TEACHER_EVAL=${TEACHER_EVAL:-600} NO_TAR=1 bash scripts/device/train.sh "${TRAIN_MIN:-9}" \
   teacher:configs/train_parkour_teacher.yaml:teacher_v1 "${avoid_jobs[@]}" "${resumed[@]}" > "$OUT/train_stage.log" 2>&1
 stage "trainings done"
-# the teacher's checkpoint (> 16 MiB, too big for one returned file) in 15 MiB parts, so a later
-# session can --resume it: fetch /tmp/pipe/big/* with a device call of its own
-c=$(ls -1v "$RUNS"/parkour_teacher/teacher_v1/model_*.pt 2>/dev/null | tail -1)
-mkdir -p /tmp/pipe/big && [ -n "$c" ] && split -b 15M -d "$c" "/tmp/pipe/big/teacher_v1_$(basename "$c" .pt).part"
+# the teacher's checkpoint in parts, so a later session can --resume it (env.sh)
+split_latest_checkpoint "$RUNS/parkour_teacher/teacher_v1" teacher_v1
 best=$(python scripts/device/best_avoid.py "$RUNS/avoid")
 echo "$best" > "$OUT/best_avoid.txt"; stage "best avoid run: $best"
 wait  # the sensor benchmark
