@@ -253,7 +253,9 @@ class AvoidEnv(NavigationEnv):
     cost = R.total_cost(c_col, R.feet_collision_cost(self.contacts.foot_side_contact),
                         R.termination_cost(terminated, time_out))
     # this step's contacts by source (COST_SOURCES), read before the resets re-sense the ended worlds
-    self.cost_sources = torch.cat([self.contacts.body_collision, self.contacts.foot_side_contact.any(1, keepdim=True)], 1)
+    groups = len(COLLISION_GROUPS)
+    self.cost_sources[:, :groups] = self.contacts.body_collision  # in place: the buffer of _ensure_sensors
+    torch.any(self.contacts.foot_side_contact, dim=1, out=self.cost_sources[:, groups])
     names = R.TASK_TERMS + R.REG_TERMS
     step_terms = torch.stack([getattr(c, f"w_{n}") * terms[n] * scale for n in names]
                              + [c.w_goal_progress * progress, cost, c_col], dim=1)  # PROGRESS_COL, COST_COL, COLLISION_COL
