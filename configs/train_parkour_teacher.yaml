@@ -90,7 +90,14 @@ train:
     history_encoder: conv         # EP's 1-D conv encoder over the 10-step history -> 20
     hidden_dims: [512, 256, 128]
     activation: elu
-    distribution_cfg: {class_name: GaussianDistribution, init_std: 1.0}
+    # Not in EP. Without these, a run of 1564 iterations (19 H100-min) ended with action means of
+    # |mu| ~ 30 (99.5 % past the 1.2 clip) and a std of 10-17: bang-bang, 28 % of waypoints, no
+    # skill past flat ground. Past the clip PPO's surrogate ignores the means, and the entropy
+    # bonus grows the std unopposed. The bound loss (rl/roa.py action_bound_loss) keeps the means
+    # inside the clip; the std ceiling is a guard (a clamped std stops learning at the ceiling).
+    action_bound: 1.2             # = env.parkour.clip_actions (checked)
+    action_bound_coef: 1.0
+    distribution_cfg: {class_name: GaussianDistribution, init_std: 1.0, std_range: [0.05, 1.5]}
   critic:
     class_name: MLPModel
     hidden_dims: [512, 256, 128]

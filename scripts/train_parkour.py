@@ -70,8 +70,17 @@ class TrainParkourTeacherConfig:
   train: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
+def check_action_bound(cfg: TrainParkourTeacherConfig, source) -> None:
+  """The actor's action-bound loss must hold the means inside the clip the env applies."""
+  actor = cfg.train.get("actor", {})
+  if actor.get("action_bound_coef", 0.0) > 0 and actor.get("action_bound", 1.2) != cfg.env.parkour.clip_actions:
+    raise ValueError(f"{source}: train.actor.action_bound = {actor.get('action_bound', 1.2)} must equal "
+                     f"env.parkour.clip_actions = {cfg.env.parkour.clip_actions} (the clip the env applies)")
+
+
 def train_teacher(args) -> dict:
   cfg = override_num_envs(load(TrainParkourTeacherConfig, args.config), args.num_envs)
+  check_action_bound(cfg, args.config)
   rank, _, world = distributed_rank()
   device = resolve_device(rank_device(args.device))
   run_dir = run_folder(args)
@@ -263,6 +272,7 @@ class Depth2RayDataConfig:
   num_samples: int = bounded(200000, 2, None)  # (frame, rays) pairs, one per world and refresh
   val_fraction: float = bounded(0.2, 0.0, 0.9)  # held-out worlds
   random_action_scale: float = bounded(0.3, 0.0, None)  # without --avoid-policy: smooth random actions
+  policy_action_noise: float = bounded(0.0, 0.0, None)  # with it: smooth noise of this std on its actions
 
 
 @dataclasses.dataclass(frozen=True)
@@ -324,8 +334,9 @@ def train_depth2ray(args) -> dict:
     budget = None if args.max_minutes is None else 30.0 * args.max_minutes
     data = collect_depth_rays(env, -(-cfg.data.num_samples // world), m.frames, policy=policy,
                               seed=cfg.train.seed + 1000 * rank, action_scale=cfg.data.random_action_scale,
-                              max_seconds=budget, log=log)
-    data["actions"] = "avoid policy " + args.avoid_policy if policy is not None else "smooth random actions"
+                              policy_noise=cfg.data.policy_action_noise, max_seconds=budget, log=log)
+    noise = f" + smooth noise (std {cfg.data.policy_action_noise})" if cfg.data.policy_action_noise > 0 else ""
+    data["actions"] = ("avoid policy " + args.avoid_policy + noise) if policy is not None else "smooth random actions"
     data["num_envs"] = env.num_envs
     torch.save(data, data_path)
     del env

@@ -18,6 +18,7 @@ from parkoursafe.rl.roa import (
   ROAPPO,
   RegularizationSchedule,
   StateHistoryEncoder,
+  action_bound_loss,
   adaptation_loss,
   add_loss,
   latent_gap,
@@ -148,6 +149,64 @@ def test_regularization_reaches_the_privileged_encoder_inside_the_forward():
   for n in injected:
     assert torch.allclose(injected[n], explicit[n], atol=1e-6), n
   assert actor.pop_regularization_stats() > 0
+
+
+def test_action_bound_loss_by_hand():
+  mean = torch.tensor([[0.5, -1.5, 2.0], [1.2, -1.2, -3.2]])
+  # row 0: (1.5 - 1.2)^2 + (2.0 - 1.2)^2 = 0.09 + 0.64; row 1: (3.2 - 1.2)^2 = 4; mean of the rows
+  assert action_bound_loss(mean, 1.2).item() == pytest.approx((0.73 + 4.0) / 2)
+  assert action_bound_loss(torch.full((4, 12), 1.19), 1.2).item() == 0.0
+
+
+def test_action_bound_loss_reaches_the_backbone_inside_the_forward():
+  obs = make_obs()
+  actions = torch.randn(N, 12)
+  coef = 0.3
+
+  def grads(actor, explicit: bool):
+    actor.zero_grad()
+    actor(obs, stochastic_output=True)
+    loss = -actor.get_output_log_prob(actions).mean()
+    if explicit:
+      mean = actor.mlp(actor.backbone_input(obs, actor.encode_priv(obs)))
+      loss = loss + coef * action_bound_loss(mean, 0.2)
+    loss.backward()
+    return {n: p.grad.clone() for n, p in actor.named_parameters() if p.grad is not None}
+
+  injected = grads(make_actor(obs, action_bound=0.2, action_bound_coef=coef), False)
+  explicit = grads(make_actor(obs, action_bound=0.2), True)
+  assert injected.keys() == explicit.keys()
+  for n in injected:
+    assert torch.allclose(injected[n], explicit[n], atol=1e-6), n
+  with pytest.raises(ValueError, match="action_bound"):
+    make_actor(obs, action_bound=0.0)
+
+
+def test_ppo_update_pulls_saturated_means_back_inside_the_bound():
+  """Means far past the clip: with the bound loss PPO's updates bring them back and report the share
+  still beyond it; without it they stay out (nothing in PPO's surrogate cares)."""
+  def run(coef):
+    alg = make_alg({"adaptation_interval": 0}, learning_rate=0.05)
+    actor = alg.roa_actor
+    actor.action_bound, actor.action_bound_coef = 1.2, coef
+    with torch.no_grad():
+      actor.mlp[-1].bias.fill_(6.0)
+    outs = []
+    for it in range(15):
+      _rollout(alg, seed=it)
+      outs.append(alg.update())
+    with torch.no_grad():
+      mean = actor.mlp(actor.backbone_input(make_obs(seed=5), actor.encode_priv(make_obs(seed=5))))
+    return outs, mean
+
+  outs, mean = run(1.0)
+  assert outs[0]["action_mean_saturated"] > 0.95  # averaged over the first update's mini-batches
+  assert outs[0]["action_bound_loss"] > 12 * 4.0 ** 2 * 0.5
+  assert outs[-1]["action_bound_loss"] < 0.05 * outs[0]["action_bound_loss"]
+  assert mean.abs().mean() < 2.5
+  outs_off, mean_off = run(0.0)
+  assert outs_off[-1]["action_mean_saturated"] > 0.9 and mean_off.abs().mean() > 4.0
+  assert outs_off[-1]["action_bound_loss"] > 10 * outs[-1]["action_bound_loss"]
 
 
 # ----------------------------------------------------------------------------- the algorithm

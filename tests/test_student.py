@@ -131,6 +131,10 @@ def test_dagger_loss_by_hand():
   assert la.item() == pytest.approx((1 + 4 + 1 + 1) / 4)  # 1.75
   assert ly.item() == pytest.approx((0.25 + 1.0) / 2)  # 0.625
   assert total.item() == pytest.approx(1.75 + 2.0 * 0.625)
+  # the teacher's labels through the env's clip: [[0, 0], [3, -5]] -> [[0, 0], [1.2, -1.2]]
+  t_far = torch.tensor([[0.0, 0.0], [3.0, -5.0]])
+  _, la_clip, _ = distillation_loss(a, t_far, yaw, yaw_t, label_clip=1.2)
+  assert la_clip.item() == pytest.approx((1 + 4 + 1.2 ** 2 + 1.2 ** 2) / 4)
 
 
 def small_student() -> StudentActor:

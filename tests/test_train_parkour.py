@@ -93,3 +93,15 @@ def test_bad_resume_fails_loudly(small_config, tmp_path):
   (bad / "model_3.pt").write_bytes(b"not a checkpoint")
   with pytest.raises(Exception, match="(?i)checkpoint"):
     run(mod, "--config", small_config, "--device", "cpu", "--resume", bad, "--iterations", 4)
+
+
+def test_action_bound_must_match_the_env_clip(small_config, tmp_path):
+  mod = load_script()
+  cfg = yaml.safe_load(Path(small_config).read_text())
+  assert cfg["train"]["actor"]["action_bound"] == cfg["env"]["parkour"]["clip_actions"]
+  assert cfg["train"]["actor"]["action_bound_coef"] > 0
+  cfg["env"]["parkour"]["clip_actions"] = 2.0
+  bad = tmp_path / "bad.yaml"
+  bad.write_text(yaml.safe_dump(cfg))
+  with pytest.raises(ValueError, match=r"bad.yaml: train.actor.action_bound = 1.2 must equal env.parkour.clip_actions = 2.0"):
+    run(mod, "--phase", "teacher", "--config", bad, "--device", "cpu", "--run-root", tmp_path, "--iterations", 1)

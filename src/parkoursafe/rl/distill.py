@@ -108,6 +108,8 @@ class DistillRunner:
       raise ValueError(f"student config takes depth {(s.depth_height, s.depth_width)} and proprio {s.proprio_dim}, "
                        f"the env gives depth {(h, w)} and proprio {obs['proprio'].shape[-1]}")
     self.actor = StudentActor(s).to(self.device)
+    # labels as the env executes them: the teacher's actions through the env's own clip
+    self.label_clip = float(env.env_cfg.parkour.clip_actions)
     distributed.broadcast_module(self.actor)
     self.optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
     self.hidden = self.actor.initial_hidden(env.num_envs, self.device)
@@ -134,7 +136,8 @@ class DistillRunner:
       with torch.set_grad_enabled(bool(env.depth_refreshed)):  # graph only through new frames
         latent = actor.depth_encoder(obs["depth"])
       actions, yaw, self.hidden = actor.step(obs["proprio"], latent, self.hidden)
-      total, la, ly = distillation_loss(actions, teacher_actions, yaw, yaw_target, cfg.yaw_weight)
+      total, la, ly = distillation_loss(actions, teacher_actions, yaw, yaw_target, cfg.yaw_weight,
+                                        label_clip=self.label_clip)
       loss = loss + total
       sums["action"] += la.detach()
       sums["yaw"] += ly.detach()

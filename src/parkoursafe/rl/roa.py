@@ -55,6 +55,7 @@ __all__ = [
   "make_history_encoder",
   "add_loss",
   "latent_gap",
+  "action_bound_loss",
   "regularization_loss",
   "adaptation_loss",
   "teacher_policy",
@@ -129,6 +130,14 @@ class ROAConfig:
   history_rollout_interval: int = bounded(20, 0, None)  # every k-th rollout acts on z_hist (EP: 20; 0 = never)
 
 
+def action_bound_loss(mean: torch.Tensor, bound: float) -> torch.Tensor:
+  """Batch mean over samples of sum_j relu(|mu_j| - bound)^2: a penalty on action means beyond the
+  env's action clip. Past the clip every mean acts alike, so PPO's surrogate no longer holds them
+  back, and the entropy bonus grows the std: one teacher run ended with |mu| ~ 30 and std 10-17,
+  a bang-bang policy that never learned to step over anything."""
+  return (torch.relu(mean.abs() - bound) ** 2).sum(dim=-1).mean()
+
+
 def _resolve_roa_cfg(cfg) -> ROAConfig:
   if cfg is None:
     return ROAConfig()
@@ -199,6 +208,8 @@ class ROAActor(nn.Module):
     scan_encoder_dims: [hidden..., latent] (last layer tanh); priv_encoder_dims: [hidden..., latent].
     history_encoder: "conv" (EP, 10 steps) or "mlp"; history_hidden_dims for the MLP variant.
     hidden_dims, activation, distribution_cfg: the backbone, as rsl-rl's MLPModel.
+    action_bound, action_bound_coef: with coef > 0, PPO's loss gains
+      ``coef * action_bound_loss(mean, action_bound)`` (set action_bound to the env's clip_actions).
   """
 
   is_recurrent: bool = False
@@ -207,8 +218,13 @@ class ROAActor(nn.Module):
                proprio_group: str = "proprio", scan_group: str = "scan", priv_group: str = "priv",
                history_group: str = "history", scan_encoder_dims=(128, 64, 32), priv_encoder_dims=(64, 20),
                history_encoder: str = "conv", history_hidden_dims=(256, 128), hidden_dims=(512, 256, 128),
-               activation: str = "elu", obs_normalization: bool = False, distribution_cfg: dict | None = None) -> None:
+               activation: str = "elu", obs_normalization: bool = False, distribution_cfg: dict | None = None,
+               action_bound: float = 1.2, action_bound_coef: float = 0.0) -> None:
     super().__init__()
+    if action_bound <= 0.0 or action_bound_coef < 0.0:
+      raise ValueError(f"ROAActor: action_bound must be > 0 and action_bound_coef >= 0, got {action_bound}, "
+                       f"{action_bound_coef}")
+    self.action_bound, self.action_bound_coef = float(action_bound), float(action_bound_coef)
     if obs_normalization:
       raise ValueError("ROAActor does not normalise observations (Extreme Parkour does not either)")
     self.obs_groups = list(obs_groups[obs_set])
@@ -239,6 +255,9 @@ class ROAActor(nn.Module):
     else:
       self.distribution = None
       mlp_out = output_dim
+    if mlp_out != output_dim and action_bound_coef > 0.0:
+      raise ValueError("ROAActor: action_bound_coef needs a distribution whose input is the action mean "
+                       f"(input dim {mlp_out} != {output_dim} actions)")
     extra = sum(d[g] for g in self.extra_groups)
     self.backbone_dim = prop_dim + scan_dims[-1] + extra + self.latent_dim
     self.mlp = MLP(self.backbone_dim, mlp_out, list(hidden_dims), activation)
@@ -262,11 +281,20 @@ class ROAActor(nn.Module):
 
   def reset_regularization_stats(self) -> None:
     self._reg_sum, self._reg_count = 0.0, 0
+    self._bound_sum, self._saturated_sum = 0.0, 0.0
 
   def pop_regularization_stats(self) -> float | None:
     value = self._reg_sum / self._reg_count if self._reg_count else None
+    self._last_bound_stats = ({"action_bound_loss": self._bound_sum / self._reg_count,
+                               "action_mean_saturated": self._saturated_sum / self._reg_count}
+                              if self._reg_count else {})
     self.reset_regularization_stats()
     return value
+
+  def pop_bound_stats(self) -> dict[str, float]:
+    """Means over the last update's mini-batches (set by pop_regularization_stats): the bound loss and
+    the share of action means beyond action_bound."""
+    return getattr(self, "_last_bound_stats", {})
 
   # -- rsl-rl model API ----------------------------------------------------------------------------
   def forward(self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state=None,
@@ -276,13 +304,18 @@ class ROAActor(nn.Module):
     track = torch.is_grad_enabled()  # PPO's update; rollouts run under inference mode
     z_hist = self.encode_history(obs).detach() if (source == "history" or track) else None
     z = z_hist if source == "history" else z_priv
-    out = self.mlp(self.backbone_input(obs, z))
+    out = mean = self.mlp(self.backbone_input(obs, z))
     if track:
       reg = regularization_loss(z_priv, z_hist)
       self._reg_sum += float(reg.detach())
       self._reg_count += 1
       if self.regularization_coef > 0.0:
         out = add_loss(out, reg, self.regularization_coef)
+      bound = action_bound_loss(mean, self.action_bound)
+      self._bound_sum += float(bound.detach())
+      self._saturated_sum += float((mean.detach().abs() > self.action_bound).float().mean())
+      if self.action_bound_coef > 0.0:
+        out = add_loss(out, bound, self.action_bound_coef)
     if self.distribution is not None:
       if stochastic_output:
         self.distribution.update(out)
@@ -464,6 +497,7 @@ class ROAPPO(PPO):
     self._set_latent_source()
     loss_dict["roa_regularization"] = reg
     loss_dict["roa_adaptation"] = adapt
+    loss_dict.update(actor.pop_bound_stats())
     self.roa_stats = {"lambda": lam, "latent_gap": reg, "adaptation_loss": adapt,
                       "rollout_used_history": float(rollout_latent == "history"), "updates": float(self.num_updates)}
     return loss_dict

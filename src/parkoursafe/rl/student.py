@@ -115,8 +115,14 @@ class StudentActor(nn.Module):
 
 
 def distillation_loss(actions: torch.Tensor, teacher_actions: torch.Tensor, yaw: torch.Tensor,
-                      yaw_target: torch.Tensor, yaw_weight: float = 1.0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-  """DAgger loss: MSE(actions, teacher's) + yaw_weight * MSE(yaw, waypoint yaw errors). Returns (total, a, y)."""
+                      yaw_target: torch.Tensor, yaw_weight: float = 1.0,
+                      label_clip: float | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+  """DAgger loss: MSE(actions, teacher's) + yaw_weight * MSE(yaw, waypoint yaw errors). Returns (total, a, y).
+
+  `label_clip`: the teacher's actions are clipped to [-label_clip, label_clip] first, as the env
+  executes them, so a teacher mean far past the clip asks the student for the clip, not for itself."""
+  if label_clip is not None:
+    teacher_actions = teacher_actions.clamp(-label_clip, label_clip)
   action_loss = torch.mean((actions - teacher_actions) ** 2)
   yaw_loss = torch.mean((yaw - yaw_target) ** 2)
   return action_loss + yaw_weight * yaw_loss, action_loss, yaw_loss
