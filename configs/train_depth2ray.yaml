@@ -50,6 +50,7 @@ data:
   num_samples: 200000             # 2048 worlds x ~98 refreshes (~490 env steps)
   val_fraction: 0.2               # held-out worlds
   random_action_scale: 0.3        # used without --avoid-policy
+  policy_action_noise: 0.5        # with it: smooth noise on its actions, so detours vary (a deterministic policy takes one per track)
 train:
   epochs: 30
   batch_size: 512

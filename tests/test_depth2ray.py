@@ -140,3 +140,34 @@ def test_overshooting_predictions_still_learn():
   model.eval()
   p = model(x[:4, 0])
   assert (p <= hi + 1e-6).all() and (p >= math.log2(cfg.min_range) - 1e-6).all()
+
+
+def test_policy_noise_is_smooth_noise_added_to_the_policys_actions():
+  """collect_depth_rays with a policy: policy_noise=0 steps the env with the policy's actions exactly;
+  policy_noise > 0 adds an AR(1) process of that std (correlated from step to step) on top."""
+  from parkoursafe.envs.avoid import AvoidEnv
+  from parkoursafe.rl.depth2ray import collect_depth_rays
+
+  mod = load_script()
+  cfg = yaml.safe_load((ROOT / "configs" / "train_depth2ray.yaml").read_text())
+  cfg["env"].update(num_envs=64)
+  cfg["env"]["terrain"]["num_variants"] = 2
+  cfg["env"]["depth"].update(width=16, height=12, crop=[0, 0, 0, 0], out_width=16, out_height=12, update_every=1)
+  from parkoursafe.config import from_dict
+
+  env_cfg = from_dict(mod.TrainDepth2RayConfig, cfg, "<test>").env
+  env = AvoidEnv(env_cfg, device="cpu")
+  applied = []
+  step = env.step
+  env.step = lambda a: (applied.append(a.clone()), step(a))[1]  # the real env, its actions recorded
+  policy = lambda obs: torch.full((obs.shape[0], 12), 0.2)  # noqa: E731
+  collect_depth_rays(env, 64 * 3, policy=policy, seed=0, policy_noise=0.0)
+  assert all(torch.equal(a, torch.full_like(a, 0.2)) for a in applied)
+  applied.clear()
+  collect_depth_rays(env, 64 * 30, policy=policy, seed=0, policy_noise=0.5)
+  noise = torch.stack(applied) - 0.2  # (T, N, 12)
+  assert noise.abs().min() > 0
+  late = noise[10:]  # the AR(1) process started at zero; after 10 steps its std is near 0.5 * sqrt(1 - 0.9^20)
+  assert 0.35 < late.std().item() < 0.6
+  lag1 = torch.corrcoef(torch.stack([late[1:].flatten(), late[:-1].flatten()]))[0, 1]
+  assert lag1 > 0.8  # smooth: 0.9 step to step

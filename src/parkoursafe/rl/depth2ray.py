@@ -163,11 +163,14 @@ class DepthRays:
 # ------------------------------------------------------------------------------------------ data
 @torch.no_grad()
 def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed: int = 0,
-                       action_scale: float = 0.3, max_steps: int | None = None, max_seconds: float | None = None,
-                       log=None) -> dict[str, torch.Tensor]:
+                       action_scale: float = 0.3, policy_noise: float = 0.0, max_steps: int | None = None,
+                       max_seconds: float | None = None, log=None) -> dict[str, torch.Tensor]:
   """Steps `env` (AvoidEnv with obs.use_depth) until `num_samples` samples; one sample per world at
   every refresh step. Actions: `policy(obs["policy"])` if given, else smooth random actions
-  (an AR(1) process, std `action_scale`). Host copies once per refresh (float16 frames).
+  (an AR(1) process, std `action_scale`). `policy_noise`: that AR(1) process, with this std, is added
+  to the policy's actions, so the data covers paths beside the policy's own (a deterministic
+  policy takes one detour per track, and a net trained on it never sees a box on the other side).
+  Host copies once per refresh (float16 frames).
   `max_seconds`: stop early, with what has been collected, once this wall-clock budget is spent
   (a CPU run of a few worlds would otherwise collect for hours); `log` gets progress lines.
 
@@ -182,7 +185,7 @@ def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed
   obs = env.get_observations()
   hist = FrameHistory(frames, env.depth_camera.image)
   episode = torch.zeros(n, dtype=torch.long, device=env.device)
-  act = torch.zeros(n, 12, device=env.device)
+  smooth = torch.zeros(n, 12, device=env.device)  # the AR(1) process (zero without noise)
   world = torch.arange(n, device=env.device)
   out = {"depth": [], "rays": [], "world": [], "episode": []}
   got, steps = 0, 0
@@ -190,11 +193,10 @@ def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed
   while got < num_samples:
     if steps >= max_steps:
       raise RuntimeError(f"only {got} of {num_samples} Depth2Ray samples in {max_steps} steps")
-    if policy is not None:
-      act = policy(obs["policy"])
-    else:
+    if policy is None or policy_noise > 0.0:
       noise = torch.randn(n, 12, device=env.device, generator=gen)
-      act = 0.9 * act + math.sqrt(1 - 0.81) * action_scale * noise
+      smooth = 0.9 * smooth + math.sqrt(1 - 0.81) * (action_scale if policy is None else policy_noise) * noise
+    act = smooth if policy is None else policy(obs["policy"]) + smooth
     obs, _, dones, _ = env.step(act)
     steps += 1
     episode = episode + dones.long()
