@@ -1,8 +1,7 @@
-# Depth2Ray (paper Sec. III-D): a ResNet-18-style CNN from depth to the avoid policy's 11-ray fan,
-# trained on (frame, privileged rays) pairs collected on avoid tracks (the avoid env of
-# configs/train_avoid.yaml plus the depth camera). Unlisted keys keep their defaults (rl/depth2ray.py).
+# configs/train_depth2ray_cpu.yaml with its bases merged in
+# base chain: configs/train_depth2ray_cpu.yaml -> configs/train_depth2ray.yaml
 env:
-  num_envs: 2048
+  num_envs: 128
   seed: 7
   terrain:
     kinds: [obstacle_track, flat]
@@ -18,40 +17,18 @@ env:
         x_range: [3.0, 5.2]
         y_offset: [-0.3, 0.3]
         goal_x: 8.0
-  reward:
-    only_positive_rewards: true
-  task:
-    episode_length_s: 9.0
-    timer_randomization_s: 2.0
-    terminate_on_trunk_contact: true
-  rays:
-    num_rays: 11
-    fov_deg: 90.0
-    min_range: 0.1
-    max_range: 6.0
-  depth:                          # the student's camera (Extreme Parkour's): 87 x 58, 0-2 m, 10 Hz, 1 refresh late
-    out_width: 87
-    out_height: 58
-    far: 2.0
-    update_every: 5
-    latency: 1
-  obs:
-    use_depth: true
-    ray_source: privileged        # labels: the privileged fan
+  reward: {only_positive_rewards: true}
+  task: {episode_length_s: 9.0, timer_randomization_s: 2.0, terminate_on_trunk_contact: true}
+  rays: {num_rays: 11, fov_deg: 90.0, min_range: 0.1, max_range: 6.0}
+  depth: {out_width: 87, out_height: 58, far: 2.0, update_every: 5, latency: 1}
+  obs: {use_depth: true, ray_source: privileged}
 model:
   depth_height: 58
   depth_width: 87
-  frames: 1                       # one frame: the selector's window already holds the history (K > 1: frames as channels)
-  widths: [16, 32, 64, 128]       # BasicBlocks [2, 2, 2, 2]
+  frames: 1
+  widths: [16, 32, 64, 128]
   num_rays: 11
   min_range: 0.1
   max_range: 6.0
-data:
-  num_samples: 200000             # 2048 worlds x ~98 refreshes (~490 env steps)
-  val_fraction: 0.2               # held-out worlds
-  random_action_scale: 0.3        # used without --avoid-policy
-train:
-  epochs: 30
-  batch_size: 512
-  learning_rate: 1.0e-3
-  seed: 0
+data: {num_samples: 60000, val_fraction: 0.2, random_action_scale: 0.3, policy_action_noise: 0.5}
+train: {epochs: 12, batch_size: 512, learning_rate: 0.001, seed: 0}
