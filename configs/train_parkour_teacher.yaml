@@ -94,10 +94,12 @@ train:
     # |mu| ~ 30 (99.5 % past the 1.2 clip) and a std of 10-17: bang-bang, 28 % of waypoints, no
     # skill past flat ground. Past the clip PPO's surrogate ignores the means, and the entropy
     # bonus grows the std unopposed. The bound loss (rl/roa.py action_bound_loss) keeps the means
-    # inside the clip; the std ceiling is a guard (a clamped std stops learning at the ceiling).
+    # inside the clip (CPU A/B: 1.1 % saturated means at iteration 72 against 15.5 % without it),
+    # but it did not slow the std's growth there. So the std starts at 0.5 (EP: 1.0) and cannot pass
+    # 0.6; rsl-rl clamps it, and a clamped std stays at the ceiling.
     action_bound: 1.2             # = env.parkour.clip_actions (checked)
     action_bound_coef: 1.0
-    distribution_cfg: {class_name: GaussianDistribution, init_std: 1.0, std_range: [0.05, 1.5]}
+    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.5, std_range: [0.05, 0.6]}
   critic:
     class_name: MLPModel
     hidden_dims: [512, 256, 128]
