@@ -72,9 +72,15 @@ class TrainParkourTeacherConfig:
 
 def check_action_bound(cfg: TrainParkourTeacherConfig, source) -> None:
   """The actor's action-bound loss must hold the means inside the clip the env applies."""
+  import inspect
+
+  from parkoursafe.rl.roa import ROAActor
+
   actor = cfg.train.get("actor", {})
-  if actor.get("action_bound_coef", 0.0) > 0 and actor.get("action_bound", 1.2) != cfg.env.parkour.clip_actions:
-    raise ValueError(f"{source}: train.actor.action_bound = {actor.get('action_bound', 1.2)} must equal "
+  defaults = inspect.signature(ROAActor).parameters
+  bound = actor.get("action_bound", defaults["action_bound"].default)
+  if actor.get("action_bound_coef", defaults["action_bound_coef"].default) > 0 and bound != cfg.env.parkour.clip_actions:
+    raise ValueError(f"{source}: train.actor.action_bound = {bound} must equal "
                      f"env.parkour.clip_actions = {cfg.env.parkour.clip_actions} (the clip the env applies)")
 
 

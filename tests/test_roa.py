@@ -148,7 +148,10 @@ def test_regularization_reaches_the_privileged_encoder_inside_the_forward():
   assert not any(n.startswith("history_encoder") for n in injected), "sg(z_hist): no gradient into the history encoder"
   for n in injected:
     assert torch.allclose(injected[n], explicit[n], atol=1e-6), n
-  assert actor.pop_regularization_stats() > 0
+  stats = actor.pop_update_stats()
+  assert stats["roa_regularization"] > 0 and set(stats) == {"roa_regularization", "action_bound_loss",
+                                                            "action_mean_saturated"}
+  assert actor.pop_update_stats() == {}  # popped: reset
 
 
 def test_action_bound_loss_by_hand():

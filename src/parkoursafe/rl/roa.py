@@ -265,7 +265,7 @@ class ROAActor(nn.Module):
       self.distribution.init_mlp_weights(self.mlp)
     self.latent_source = "priv"  # "priv" | "history": which latent the backbone sees
     self.regularization_coef = 0.0  # lambda, set by ROAPPO around its update
-    self.reset_regularization_stats()
+    self.reset_update_stats()
 
   # -- encoders ------------------------------------------------------------------------------------
   def encode_priv(self, obs: TensorDict) -> torch.Tensor:
@@ -279,22 +279,19 @@ class ROAActor(nn.Module):
     parts += [obs[g] for g in self.extra_groups]
     return torch.cat(parts + [z], dim=-1)
 
-  def reset_regularization_stats(self) -> None:
-    self._reg_sum, self._reg_count = 0.0, 0
-    self._bound_sum, self._saturated_sum = 0.0, 0.0
+  def reset_update_stats(self) -> None:
+    # device tensors summed over PPO's mini-batches, read once per update (no sync per mini-batch)
+    self._stat_sums, self._stat_count = None, 0
 
-  def pop_regularization_stats(self) -> float | None:
-    value = self._reg_sum / self._reg_count if self._reg_count else None
-    self._last_bound_stats = ({"action_bound_loss": self._bound_sum / self._reg_count,
-                               "action_mean_saturated": self._saturated_sum / self._reg_count}
-                              if self._reg_count else {})
-    self.reset_regularization_stats()
-    return value
-
-  def pop_bound_stats(self) -> dict[str, float]:
-    """Means over the last update's mini-batches (set by pop_regularization_stats): the bound loss and
-    the share of action means beyond action_bound."""
-    return getattr(self, "_last_bound_stats", {})
+  def pop_update_stats(self) -> dict[str, float]:
+    """Means over the mini-batches since the last reset: the ROA latent gap ``roa_regularization``,
+    ``action_bound_loss`` and ``action_mean_saturated`` (the share of action means past
+    action_bound). Empty when no mini-batch ran."""
+    if not self._stat_count:
+      return {}
+    means = (self._stat_sums / self._stat_count).tolist()
+    self.reset_update_stats()
+    return dict(zip(("roa_regularization", "action_bound_loss", "action_mean_saturated"), means))
 
   # -- rsl-rl model API ----------------------------------------------------------------------------
   def forward(self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state=None,
@@ -307,13 +304,12 @@ class ROAActor(nn.Module):
     out = mean = self.mlp(self.backbone_input(obs, z))
     if track:
       reg = regularization_loss(z_priv, z_hist)
-      self._reg_sum += float(reg.detach())
-      self._reg_count += 1
       if self.regularization_coef > 0.0:
         out = add_loss(out, reg, self.regularization_coef)
       bound = action_bound_loss(mean, self.action_bound)
-      self._bound_sum += float(bound.detach())
-      self._saturated_sum += float((mean.detach().abs() > self.action_bound).float().mean())
+      stats = torch.stack([reg.detach(), bound.detach(), (mean.detach().abs() > self.action_bound).float().mean()])
+      self._stat_sums = stats if self._stat_sums is None else self._stat_sums + stats
+      self._stat_count += 1
       if self.action_bound_coef > 0.0:
         out = add_loss(out, bound, self.action_bound_coef)
     if self.distribution is not None:
@@ -483,21 +479,22 @@ class ROAPPO(PPO):
     lam = self.regularization_coef
     rollout_latent = actor.latent_source
     actor.regularization_coef = lam
-    actor.reset_regularization_stats()
+    actor.reset_update_stats()
     # PPO clips the norm of all actor gradients: no stale history-encoder gradients may count
     self.history_optimizer.zero_grad(set_to_none=True)
     try:
       loss_dict = super().update()  # ends with storage.clear(), which only rewinds the write cursor
     finally:
       actor.regularization_coef = 0.0
-    reg = actor.pop_regularization_stats()
+    stats = actor.pop_update_stats()
+    reg = stats.get("roa_regularization")
     k = self.roa_cfg.adaptation_interval
     adapt = self.update_history_encoder() if (k > 0 and self.num_updates % k == 0) else None
     self.num_updates += 1
     self._set_latent_source()
+    loss_dict.update(stats)
     loss_dict["roa_regularization"] = reg
     loss_dict["roa_adaptation"] = adapt
-    loss_dict.update(actor.pop_bound_stats())
     self.roa_stats = {"lambda": lam, "latent_gap": reg, "adaptation_loss": adapt,
                       "rollout_used_history": float(rollout_latent == "history"), "updates": float(self.num_updates)}
     return loss_dict
