@@ -29,7 +29,7 @@
             <geom name="FR_calf_collision" size="0.1 0.008 0.008" pos="0 0 -0.1" quat="0.707107 0 0.707107 0" type="box" conaffinity="0" group="1"/>
             <body name="FR_foot" pos="0 0 -0.2">
               <inertial pos="0 0 0" mass="0.06" diaginertia="9.6e-06 9.6e-06 9.6e-06"/>
-              <geom name="FR_foot_collision" size="0.02" conaffinity="0" group="1"/>
+              <geom name="FR_foot_collision" size="0.02" conaffinity="0" group="1" solmix="1000" solref="0.01"/>
               <site name="FR_foot_site"/>
             </body>
           </body>
@@ -52,7 +52,7 @@
             <geom name="FL_calf_collision" size="0.1 0.008 0.008" pos="0 0 -0.1" quat="0.707107 0 0.707107 0" type="box" conaffinity="0" group="1"/>
             <body name="FL_foot" pos="0 0 -0.2">
               <inertial pos="0 0 0" mass="0.06" diaginertia="9.6e-06 9.6e-06 9.6e-06"/>
-              <geom name="FL_foot_collision" size="0.02" conaffinity="0" group="1"/>
+              <geom name="FL_foot_collision" size="0.02" conaffinity="0" group="1" solmix="1000" solref="0.01"/>
               <site name="FL_foot_site"/>
             </body>
           </body>
@@ -75,7 +75,7 @@
             <geom name="RR_calf_collision" size="0.1 0.008 0.008" pos="0 0 -0.1" quat="0.707107 0 0.707107 0" type="box" conaffinity="0" group="1"/>
             <body name="RR_foot" pos="0 0 -0.2">
               <inertial pos="0 0 0" mass="0.06" diaginertia="9.6e-06 9.6e-06 9.6e-06"/>
-              <geom name="RR_foot_collision" size="0.02" conaffinity="0" group="1"/>
+              <geom name="RR_foot_collision" size="0.02" conaffinity="0" group="1" solmix="1000" solref="0.01"/>
               <site name="RR_foot_site"/>
             </body>
           </body>
@@ -98,7 +98,7 @@
             <geom name="RL_calf_collision" size="0.1 0.008 0.008" pos="0 0 -0.1" quat="0.707107 0 0.707107 0" type="box" conaffinity="0" group="1"/>
             <body name="RL_foot" pos="0 0 -0.2">
               <inertial pos="0 0 0" mass="0.06" diaginertia="9.6e-06 9.6e-06 9.6e-06"/>
-              <geom name="RL_foot_collision" size="0.02" conaffinity="0" group="1"/>
+              <geom name="RL_foot_collision" size="0.02" conaffinity="0" group="1" solmix="1000" solref="0.01"/>
               <site name="RL_foot_site"/>
             </body>
           </body>

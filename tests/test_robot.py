@@ -116,3 +116,34 @@ def test_rpy_to_quat_matches_mujoco():
   expected = np.zeros(4)
   mujoco.mju_euler2Quat(expected, rpy, "XYZ")  # extrinsic x, then y, then z
   assert np.allclose(q, expected, atol=1e-12)
+
+
+def test_foot_contact_time_constant_sets_the_pair_and_stiffens_the_stance():
+  """foot_solref_timeconst reaches every foot-ground contact (solmix weights the pair towards the foot),
+  and a stiffer foot sinks less under the standing robot (CPU MuJoCo); the default is 0.01."""
+  import dataclasses
+
+  from parkoursafe.robot.a1 import default_joint_pos
+  from parkoursafe.sim.config import SimConfig
+  from parkoursafe.sim.scene import build_scene
+
+  def stand(timeconst):
+    cfg = SimConfig(robot=dataclasses.replace(RobotConfig(), foot_solref_timeconst=timeconst))
+    m, _ = build_scene(cfg, 0)
+    d = mujoco.MjData(m)
+    q0 = default_joint_pos(cfg.robot)
+    d.qpos[2], d.qpos[3], d.qpos[7:] = 0.35, 1.0, q0
+    for _ in range(600):  # PD on the default pose: the robot drops and settles on its feet
+      d.ctrl[:] = 40.0 * (q0 - d.qpos[7:]) - 1.0 * d.qvel[6:]
+      mujoco.mj_step(m, d)
+    feet = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{b}_collision") for b in FOOT_BODIES}
+    contacts = [c for c in d.contact[:d.ncon] if c.geom1 in feet or c.geom2 in feet]
+    assert len(contacts) == 4
+    return [c.solref[0] for c in contacts], -min(c.dist for c in contacts)
+
+  assert RobotConfig().foot_solref_timeconst == 0.01
+  refs, sink_soft = stand(0.02)  # MuJoCo's default
+  assert refs == pytest.approx([0.02] * 4)
+  refs, sink_stiff = stand(0.01)
+  assert refs == pytest.approx([0.01] * 4, rel=1e-2)
+  assert sink_stiff < 0.5 * sink_soft and sink_soft > 0.002

@@ -69,6 +69,12 @@ class RobotConfig:
   thigh_front_default: float = bounded(0.8, -1.0, 4.1)
   thigh_rear_default: float = bounded(1.0, -1.0, 4.1)
   calf_default: float = bounded(-1.5, -2.69, -0.92)
+  # the feet's contact time constant (MuJoCo solref[0], s; damping ratio 1). MuJoCo's default 0.02
+  # let a loaded foot sink up to 21 mm (2.5 mm standing): the calf box, which ends at the foot
+  # centre, then grazed the ground on 14-16 % of a walking teacher's steps, each a "collision".
+  # 0.01 (= 2 x the physics dt, MuJoCo's stability floor) sinks 0.7 mm standing, nearer Isaac
+  # Gym's stiff contacts; the shipped avoid policy scored 100 % with it, 99.6 % without (256 ep).
+  foot_solref_timeconst: float = bounded(0.01, 0.002, 1.0)
 
 
 def default_joint_pos(cfg: RobotConfig) -> np.ndarray:
@@ -131,7 +137,11 @@ def build_a1_spec(cfg: RobotConfig | None = None, urdf: URDFRobot | None = None)
     for i, col in enumerate(link.collisions):
       if link_name == "imu_link":
         continue  # a 1 mm box inside the trunk: never touches terrain, only costs broadphase
-      _add_collision(body, f"{link_name}_collision" + (f"_{i}" if i else ""), col, cfg)
+      geom = _add_collision(body, f"{link_name}_collision" + (f"_{i}" if i else ""), col, cfg)
+      if link_name in FOOT_BODIES:
+        # solmix weights the pair's solref towards the foot's, whatever the terrain geom has
+        # (friction keeps MuJoCo's max rule, so the domain randomisation of friction is unchanged)
+        geom.solref, geom.solmix = [cfg.foot_solref_timeconst, 1.0], 1000.0
     for child in urdf.child_joints(link_name):
       add_link(body, child.child, child)
     return body
@@ -154,18 +164,18 @@ def build_a1_spec(cfg: RobotConfig | None = None, urdf: URDFRobot | None = None)
   return spec
 
 
-def _add_collision(body, name: str, col, cfg: RobotConfig) -> None:
+def _add_collision(body, name: str, col, cfg: RobotConfig):
   quat = rpy_to_quat(col.origin.rpy)
   kw = dict(name=name, pos=col.origin.xyz, quat=quat, group=ROBOT_GROUP, contype=ROBOT_CONTYPE,
             conaffinity=ROBOT_CONAFFINITY, condim=3, friction=[cfg.friction, 0.005, 0.0001])
   if col.shape == "box":
-    body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=0.5 * col.size, **kw)
+    return body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=0.5 * col.size, **kw)
   elif col.shape == "sphere":
-    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[col.size[0], 0, 0], **kw)
+    return body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[col.size[0], 0, 0], **kw)
   elif col.shape == "cylinder" and cfg.collision_geoms == "spheres_for_cylinders":
-    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[col.size[0], 0, 0], **kw)
+    return body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[col.size[0], 0, 0], **kw)
   elif col.shape == "cylinder":
-    body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[col.size[0], 0.5 * col.size[1], 0], **kw)
+    return body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[col.size[0], 0.5 * col.size[1], 0], **kw)
   else:
     raise ValueError(f"unsupported collision shape {col.shape}")
 
