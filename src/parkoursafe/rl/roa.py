@@ -492,9 +492,7 @@ class ROAPPO(PPO):
     adapt = self.update_history_encoder() if (k > 0 and self.num_updates % k == 0) else None
     self.num_updates += 1
     self._set_latent_source()
-    loss_dict.update(stats)
-    loss_dict["roa_regularization"] = reg
-    loss_dict["roa_adaptation"] = adapt
+    loss_dict.update({"roa_regularization": None, **stats, "roa_adaptation": adapt})  # the gap's key even when no mini-batch ran
     self.roa_stats = {"lambda": lam, "latent_gap": reg, "adaptation_loss": adapt,
                       "rollout_used_history": float(rollout_latent == "history"), "updates": float(self.num_updates)}
     return loss_dict
