@@ -19,9 +19,12 @@ env:
       track_half_width: 1.0
       track_length: 12.0
       start_yaw_range: 0.1
-      hurdles: {height_easy: [0.1, 0.15], height_hard: [0.4, 0.5]}
-      gaps: {gap_easy: [0.1, 0.2], gap_hard: [0.7, 0.8]}
-      steps: {height_easy: [0.1, 0.15], height_hard: [0.4, 0.45]}
+      # level 0 is easier than EP's (hurdles and steps 0.10-0.15 m, gaps 0.1-0.2 m), the top level is
+      # EP's: in a 1564-iteration run every hurdle, step, gap and tilted world sat at level 0 from
+      # iteration 130 on (mean level 0.00), so the curriculum had no rung its walker could climb
+      hurdles: {height_easy: [0.05, 0.1], height_hard: [0.4, 0.5]}
+      gaps: {gap_easy: [0.05, 0.15], gap_hard: [0.7, 0.8]}
+      steps: {height_easy: [0.05, 0.1], height_hard: [0.4, 0.45]}
       tilted: {tilt_easy: [0.0, 0.05], tilt_hard: [0.35, 0.45]}
       obstacle_track:             # the paper's boxes, at climbable heights growing with the level
         num_obstacles: 1

@@ -312,6 +312,9 @@ def train_depth2ray(args) -> dict:
   if (m.depth_height, m.depth_width, m.num_rays) != (d.out_height, d.out_width, r.num_rays):
     raise ValueError(f"{args.config}: model takes {m.depth_height}x{m.depth_width} -> {m.num_rays} rays, the env gives "
                      f"{d.out_height}x{d.out_width} -> {r.num_rays}")
+  if (m.depth_near, m.depth_far) != (d.near, d.far):
+    raise ValueError(f"{args.config}: model.depth_near/depth_far = [{m.depth_near}, {m.depth_far}] must equal "
+                     f"env.depth.near/far = [{d.near}, {d.far}]")
   rank, _, world = distributed_rank()
   device = resolve_device(rank_device(args.device))
   run_dir = run_folder(args)

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -9,6 +10,8 @@ import yaml
 
 from parkoursafe.config import ConfigError, base_chain, bounded, choice, from_dict, load, load_merged_yaml, to_dict
 from parkoursafe.sim.config import SimConfig
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _write(tmp_path, text):
@@ -221,3 +224,23 @@ def test_snapshot_config_writes_the_merged_config_on_its_own(tmp_path):
   assert "base" not in yaml.safe_load(text) and load(Outer, run_dir / "config.yaml") == cfg
   assert load_merged_yaml(run_dir / "config.yaml")["train"] == {"algorithm": {"lr": 0.2, "gamma": 0.9}}
   assert json.loads((run_dir / "config_resolved.json").read_text()) == to_dict(cfg)
+
+
+def test_every_training_config_loads_into_its_typed_config():
+  """Each shipped configs/train_*.yaml resolves (bases included) into its script's dataclass, so a
+  typo in a rarely run variant fails here and not an hour into a GPU lease."""
+  import testlib
+
+  from parkoursafe.selector.config import TrainSelectorConfig
+
+  avoid, parkour = testlib.load_script("train_avoid"), testlib.load_script("train_parkour")
+  kinds = {"train_avoid": avoid.TrainAvoidConfig, "train_parkour_teacher": parkour.TrainParkourTeacherConfig,
+           "train_parkour_student": parkour.TrainParkourStudentConfig,
+           "train_depth2ray": parkour.TrainDepth2RayConfig, "train_selector": TrainSelectorConfig}
+  files = sorted((REPO / "configs").glob("train_*.yaml"))
+  assert len(files) >= 17
+  for f in files:
+    cls = next(c for prefix, c in sorted(kinds.items(), key=lambda kv: -len(kv[0])) if f.stem.startswith(prefix))
+    cfg = load(cls, f)
+    if cls is parkour.TrainDepth2RayConfig:  # the frames' range the net is trained on is the camera's
+      assert (cfg.model.depth_near, cfg.model.depth_far) == (cfg.env.depth.near, cfg.env.depth.far), f.name

@@ -4,6 +4,7 @@ the depth camera, trains, reports per-ray errors in metres, drives AvoidEnv with
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from pathlib import Path
@@ -43,6 +44,18 @@ def test_shapes_range_and_encoding_round_trip(tmp_path):
   back = load_depth2ray(tmp_path / "d2r.pt")
   x = torch.rand(2, 16, 24) - 0.5
   assert torch.equal(back(x), one(x))
+
+
+def test_camera_range_check():
+  from parkoursafe.rl.depth2ray import check_camera_range
+  from parkoursafe.sensors.config import DepthCameraConfig
+
+  check_camera_range(Depth2RayConfig(), DepthCameraConfig())  # both default to the student's 0-2 m
+  check_camera_range(Depth2RayConfig(depth_far=6.0), DepthCameraConfig(far=6.0))
+  with pytest.raises(ValueError, match=r"where: Depth2Ray was trained .* \[0.0, 6.0\] m, the camera gives \[0.0, 2.0\] m"):
+    check_camera_range(Depth2RayConfig(depth_far=6.0), DepthCameraConfig(), "where")
+  with pytest.raises(ValueError, match="camera gives \\[0.5, 2.0\\]"):
+    check_camera_range(Depth2RayConfig(), DepthCameraConfig(near=0.5))
 
 
 def test_ray_errors_in_metres_by_hand():
@@ -104,6 +117,20 @@ def test_depth2ray_phase_end_to_end(tmp_path):
   assert ev["success_rate_difference"] == pytest.approx(ev["depth2ray_rays"]["success_rate"][0]
                                                         - ev["privileged_rays"]["success_rate"][0])
   assert "depth - privileged" in (run_dir / "avoid_depth_eval.md").read_text()
+
+  # a net trained on 0-2 m frames refuses a 6 m camera: the same scene gives other pixel values
+  far = copy.deepcopy(cfg)
+  far["env"]["depth"]["far"] = 6.0
+  path_far = tmp_path / "d2r_far.yaml"
+  path_far.write_text(yaml.safe_dump(far))
+  with pytest.raises(ValueError, match=r"model.depth_near/depth_far = \[0.0, 2.0\] must equal env.depth.near/far"):
+    mod.main(["--phase", "depth2ray", "--config", str(path_far), "--device", "cpu", "--run-root", str(tmp_path),
+              "--name", "far"])
+  far["model"]["depth_far"] = 6.0
+  path_far.write_text(yaml.safe_dump(far))
+  with pytest.raises(ValueError, match=r"trained on depth frames of \[near, far\] = \[0.0, 2.0\] m, the camera gives \[0.0, 6.0\]"):
+    mod.main(["--phase", "depth2ray", "--config", str(path_far), "--device", "cpu", "--resume", str(run_dir),
+              "--eval-only", "--eval-episodes", "4", "--avoid-policy", str(policy)])
 
   # --max-minutes bounds the whole phase: with no time left, collection keeps what one refresh gave
   # (one sample per world) instead of the 10000 asked for, and training stops after one epoch

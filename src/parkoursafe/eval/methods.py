@@ -91,9 +91,11 @@ def load_avoid_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
 
 def load_depth2ray_model(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
   path = checkpoint_file(ckpts.depth2ray, "Depth2Ray", "train one: scripts/train_parkour.py --phase depth2ray")
-  from parkoursafe.rl.depth2ray import load_depth2ray
+  from parkoursafe.rl.depth2ray import check_camera_range, load_depth2ray
 
   model = load_depth2ray(path).to(env.device).eval()
+  if env.depth_camera is not None:
+    check_camera_range(model.cfg, env.depth_camera.cfg, str(path))
   return model, {"path": str(ckpts.depth2ray), **_file_record(path)}
 
 

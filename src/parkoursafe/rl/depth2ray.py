@@ -46,6 +46,19 @@ class Depth2RayConfig:
   num_rays: int = bounded(11, 1, 4096)
   min_range: float = bounded(0.1, 1e-6, None)  # the RayFan's clip range (predictions are clamped to it)
   max_range: float = bounded(6.0, 1e-6, None)
+  # the depth range [near, far] the training frames were normalised with: a frame of another range
+  # means other pixel values for the same scene, so users check it (check_camera_range)
+  depth_near: float = bounded(0.0, 0.0, 100.0)
+  depth_far: float = bounded(2.0, 0.01, 100.0)
+
+
+def check_camera_range(cfg: Depth2RayConfig, camera_cfg, where: str = "") -> None:
+  """Fails unless the camera delivers frames in the depth range the net was trained on."""
+  got, want = (float(camera_cfg.near), float(camera_cfg.far)), (cfg.depth_near, cfg.depth_far)
+  if any(abs(a - b) > 1e-6 for a, b in zip(got, want)):
+    raise ValueError(f"{where + ': ' if where else ''}Depth2Ray was trained on depth frames of "
+                     f"[near, far] = [{want[0]}, {want[1]}] m, the camera gives [{got[0]}, {got[1]}] m "
+                     "(depth.near / depth.far)")
 
 
 class BasicBlock(nn.Module):
@@ -152,6 +165,7 @@ class DepthRays:
   def __call__(self, env) -> torch.Tensor:
     image = env.depth_camera.image
     if self.history is None or self.history.buf.shape[0] != image.shape[0]:
+      check_camera_range(self.model.cfg, env.depth_camera.cfg, "ray_source depth")
       self.history = FrameHistory(self.model.cfg.frames, image)
     else:
       reset = env.episode_length_buf == 0  # worlds (re)started this step hold a fresh frame
