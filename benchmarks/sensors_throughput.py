@@ -140,6 +140,15 @@ def measure(device: str, n: int, backends: list[str], iters: int, depth_iters: i
       res["depth"][b] = {"error": f"{type(e).__name__}: {e}"}
     print(json.dumps({"worlds": n, "depth": b, **res["depth"][b]}), flush=True)
     emit(res)
+  # the same camera with the 6 m far view Depth2Ray reads (depth.far_view): one render to 6 m, two images
+  far = "warp" if "warp" in backends else backends[0]
+  try:
+    res["depth_far_view_6m"] = {"backend": far, **_measure_depth(sim, dataclasses.replace(default, backend=far, far_view=6.0),
+                                                                 n, depth_iters, ratio)}
+  except Exception as e:
+    res["depth_far_view_6m"] = {"backend": far, "error": f"{type(e).__name__}: {e}"}
+  print(json.dumps({"worlds": n, "depth_far_view_6m": res["depth_far_view_6m"]}), flush=True)
+  emit(res)
 
   suite = Sensors(sim, SensorsConfig())
 

@@ -29,10 +29,14 @@ env:
     fov_deg: 90.0
     min_range: 0.1
     max_range: 6.0
-  depth:                          # the student's camera (Extreme Parkour's): 87 x 58, 0-2 m, 10 Hz, 1 refresh late
+  depth:                          # the student's camera (Extreme Parkour's): 87 x 58, 0-2 m, 10 Hz, 1 refresh late ...
     out_width: 87
     out_height: 58
     far: 2.0
+    # ... with a 6 m view of the same render for this net (obs "depth_far"; the 2 m image is unchanged).
+    # At 2 m a box 2-6 m ahead is invisible while its rays already read it: a net on 2 m frames had a
+    # ray error no better than always predicting the mean rays (0.307 vs 0.301 m), on 6 m 0.183 vs 0.310 m
+    far_view: 6.0
     update_every: 5
     latency: 1
   obs:
@@ -42,6 +46,7 @@ model:
   depth_height: 58
   depth_width: 87
   frames: 1                       # one frame: the selector's window already holds the history (K > 1: frames as channels)
+  depth_far: 6.0                  # trained on the far view (rl/depth2ray.py camera_view picks it)
   widths: [16, 32, 64, 128]       # BasicBlocks [2, 2, 2, 2]
   num_rays: 11
   min_range: 0.1

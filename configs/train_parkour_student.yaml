@@ -20,9 +20,9 @@ env:
       track_half_width: 1.0
       track_length: 12.0
       start_yaw_range: 0.1
-      hurdles: {height_easy: [0.1, 0.15], height_hard: [0.4, 0.5]}
-      gaps: {gap_easy: [0.1, 0.2], gap_hard: [0.7, 0.8]}
-      steps: {height_easy: [0.1, 0.15], height_hard: [0.4, 0.45]}
+      hurdles: {height_easy: [0.05, 0.1], height_hard: [0.4, 0.5]}    # the teacher's (see its config)
+      gaps: {gap_easy: [0.05, 0.15], gap_hard: [0.7, 0.8]}
+      steps: {height_easy: [0.05, 0.1], height_hard: [0.4, 0.45]}
       tilted: {tilt_easy: [0.0, 0.05], tilt_hard: [0.35, 0.45]}
       obstacle_track:             # the paper's boxes, at climbable heights growing with the level
         num_obstacles: 1

@@ -52,6 +52,7 @@ collect:
       use_depth: true             # depth latents (student) and Depth2Ray inputs
       use_rays: true              # the privileged 2-D ray fan input (and the avoid observation)
     avoid_obs: {time_horizon_s: 9.0}   # the avoid policy's episode length: its time input
+    depth: {far_view: 6.0}        # the shipped Depth2Ray's 6 m frames (depth_image); the student keeps 2 m
 samples:
   horizon: 100                    # m: mean of the next 100 rewards (paper)
   failure_reward: 0.0             # steps missing after a fall count as the parkour reward's floor

@@ -37,6 +37,8 @@ def parse_args(argv=None):
   ap.add_argument("--device", default=None, help="cpu | cuda | cuda:N | auto (default: the config's)")
   ap.add_argument("--out", default="results", help="output folder")
   ap.add_argument("--no-videos", action="store_true", help="skip the rollout videos")
+  ap.add_argument("--avoid-rays", choices=("privileged", "depth2ray"), default=None,
+                  help="the avoid policy's rays: the privileged fan or Depth2Ray's from depth (default: the config's)")
   return ap.parse_args(argv)
 
 
@@ -78,10 +80,12 @@ def method_list(arg: str | None, cfg: EvalConfig) -> tuple[list[str], list[str]]
 def main(argv=None) -> dict:
   args = parse_args(argv)
   cfg = load_eval_config(args.config)
-  if args.no_videos:
-    import dataclasses
+  import dataclasses
 
+  if args.no_videos:
     cfg = dataclasses.replace(cfg, videos=dataclasses.replace(cfg.videos, enabled=False))
+  if args.avoid_rays:
+    cfg = dataclasses.replace(cfg, avoid_rays=args.avoid_rays)
   device = resolve_device(args.device or cfg.device)
   episodes = args.episodes or (cfg.cpu_episodes if device == "cpu" else cfg.gpu_episodes)
   methods, cells = method_list(args.methods, cfg)

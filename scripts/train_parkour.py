@@ -302,8 +302,8 @@ def train_depth2ray(args) -> dict:
 
   from parkoursafe.rl.checkpoint import CheckpointError
   from parkoursafe.rl import distributed
-  from parkoursafe.rl.depth2ray import (Depth2Ray, collect_depth_rays, fit_depth2ray, mean_rays_baseline_mae,
-                                        ray_errors_m, save_depth2ray, split_by_world)
+  from parkoursafe.rl.depth2ray import (Depth2Ray, camera_view, collect_depth_rays, fit_depth2ray,
+                                        mean_rays_baseline_mae, ray_errors_m, save_depth2ray, split_by_world)
 
   cfg = override_num_envs(load(TrainDepth2RayConfig, args.config), args.num_envs)
   if not cfg.env.obs.use_depth or cfg.env.obs.ray_source != "privileged":
@@ -312,9 +312,7 @@ def train_depth2ray(args) -> dict:
   if (m.depth_height, m.depth_width, m.num_rays) != (d.out_height, d.out_width, r.num_rays):
     raise ValueError(f"{args.config}: model takes {m.depth_height}x{m.depth_width} -> {m.num_rays} rays, the env gives "
                      f"{d.out_height}x{d.out_width} -> {r.num_rays}")
-  if (m.depth_near, m.depth_far) != (d.near, d.far):
-    raise ValueError(f"{args.config}: model.depth_near/depth_far = [{m.depth_near}, {m.depth_far}] must equal "
-                     f"env.depth.near/far = [{d.near}, {d.far}]")
+  view = camera_view(m, d, f"{args.config}: model.depth_near/depth_far")  # the camera's image or far view
   rank, _, world = distributed_rank()
   device = resolve_device(rank_device(args.device))
   run_dir = run_folder(args)
@@ -343,7 +341,7 @@ def train_depth2ray(args) -> dict:
     budget = None if args.max_minutes is None else 30.0 * args.max_minutes
     data = collect_depth_rays(env, -(-cfg.data.num_samples // world), m.frames, policy=policy,
                               seed=cfg.train.seed + 1000 * rank, action_scale=cfg.data.random_action_scale,
-                              policy_noise=cfg.data.policy_action_noise, max_seconds=budget, log=log)
+                              policy_noise=cfg.data.policy_action_noise, max_seconds=budget, log=log, view=view)
     noise = f" + smooth noise (std {cfg.data.policy_action_noise})" if cfg.data.policy_action_noise > 0 else ""
     data["actions"] = ("avoid policy " + args.avoid_policy + noise) if policy is not None else "smooth random actions"
     data["num_envs"] = env.num_envs

@@ -231,6 +231,7 @@ def test_every_training_config_loads_into_its_typed_config():
   typo in a rarely run variant fails here and not an hour into a GPU lease."""
   import testlib
 
+  from parkoursafe.rl.depth2ray import camera_view
   from parkoursafe.selector.config import TrainSelectorConfig
 
   avoid, parkour = testlib.load_script("train_avoid"), testlib.load_script("train_parkour")
@@ -242,5 +243,5 @@ def test_every_training_config_loads_into_its_typed_config():
   for f in files:
     cls = next(c for prefix, c in sorted(kinds.items(), key=lambda kv: -len(kv[0])) if f.stem.startswith(prefix))
     cfg = load(cls, f)
-    if cls is parkour.TrainDepth2RayConfig:  # the frames' range the net is trained on is the camera's
-      assert (cfg.model.depth_near, cfg.model.depth_far) == (cfg.env.depth.near, cfg.env.depth.far), f.name
+    if cls is parkour.TrainDepth2RayConfig:  # the net's depth range is one of the camera's views
+      camera_view(cfg.model, cfg.env.depth, f.name)

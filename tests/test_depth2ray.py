@@ -46,16 +46,20 @@ def test_shapes_range_and_encoding_round_trip(tmp_path):
   assert torch.equal(back(x), one(x))
 
 
-def test_camera_range_check():
-  from parkoursafe.rl.depth2ray import check_camera_range
+def test_camera_view_picks_the_frames_of_the_nets_depth_range():
+  from parkoursafe.rl.depth2ray import camera_view
   from parkoursafe.sensors.config import DepthCameraConfig
 
-  check_camera_range(Depth2RayConfig(), DepthCameraConfig())  # both default to the student's 0-2 m
-  check_camera_range(Depth2RayConfig(depth_far=6.0), DepthCameraConfig(far=6.0))
+  assert camera_view(Depth2RayConfig(), DepthCameraConfig()) == "depth"  # both default to the student's 0-2 m
+  assert camera_view(Depth2RayConfig(depth_far=6.0), DepthCameraConfig(far=6.0)) == "depth"
+  assert camera_view(Depth2RayConfig(depth_far=6.0), DepthCameraConfig(far_view=6.0)) == "depth_far"
+  assert camera_view(Depth2RayConfig(), DepthCameraConfig(far_view=6.0)) == "depth"
   with pytest.raises(ValueError, match=r"where: Depth2Ray was trained .* \[0.0, 6.0\] m, the camera gives \[0.0, 2.0\] m"):
-    check_camera_range(Depth2RayConfig(depth_far=6.0), DepthCameraConfig(), "where")
-  with pytest.raises(ValueError, match="camera gives \\[0.5, 2.0\\]"):
-    check_camera_range(Depth2RayConfig(), DepthCameraConfig(near=0.5))
+    camera_view(Depth2RayConfig(depth_far=6.0), DepthCameraConfig(), "where")
+  with pytest.raises(ValueError, match=r"camera gives \[0.0, 2.0\] m or \[0.0, 4.0\] m"):
+    camera_view(Depth2RayConfig(depth_far=6.0), DepthCameraConfig(far_view=4.0))
+  with pytest.raises(ValueError, match=r"camera gives \[0.5, 2.0\]"):
+    camera_view(Depth2RayConfig(), DepthCameraConfig(near=0.5))
 
 
 def test_ray_errors_in_metres_by_hand():
@@ -118,19 +122,40 @@ def test_depth2ray_phase_end_to_end(tmp_path):
                                                         - ev["privileged_rays"]["success_rate"][0])
   assert "depth - privileged" in (run_dir / "avoid_depth_eval.md").read_text()
 
-  # a net trained on 0-2 m frames refuses a 6 m camera: the same scene gives other pixel values
-  far = copy.deepcopy(cfg)
-  far["env"]["depth"]["far"] = 6.0
-  path_far = tmp_path / "d2r_far.yaml"
-  path_far.write_text(yaml.safe_dump(far))
-  with pytest.raises(ValueError, match=r"model.depth_near/depth_far = \[0.0, 2.0\] must equal env.depth.near/far"):
-    mod.main(["--phase", "depth2ray", "--config", str(path_far), "--device", "cpu", "--run-root", str(tmp_path),
-              "--name", "far"])
-  far["model"]["depth_far"] = 6.0
-  path_far.write_text(yaml.safe_dump(far))
-  with pytest.raises(ValueError, match=r"trained on depth frames of \[near, far\] = \[0.0, 2.0\] m, the camera gives \[0.0, 6.0\]"):
-    mod.main(["--phase", "depth2ray", "--config", str(path_far), "--device", "cpu", "--resume", str(run_dir),
+  # the config's camera gives the student's 2 m image and a 6 m far view; the net trained on the far
+  # view, and collection took the far view's frames
+  from parkoursafe.config import load
+  from parkoursafe.envs.avoid import AvoidEnv
+  from parkoursafe.rl.depth2ray import collect_depth_rays
+
+  assert load_depth2ray(run_dir).cfg.depth_far == 6.0 and cfg["env"]["depth"]["far_view"] == 6.0
+  env = AvoidEnv(load(mod.TrainDepth2RayConfig, path).env, device="cpu")
+  data = collect_depth_rays(env, 8, view="depth_far")  # two refreshes of 4 worlds
+  assert torch.equal(data["depth"][-4:, 0], env.depth_camera.image_far.to(torch.float16))
+  assert not torch.equal(data["depth"][-4:, 0], env.depth_camera.image.to(torch.float16))
+
+  # a depth range the camera has no view of fails before anything runs
+  other = copy.deepcopy(cfg)
+  other["model"]["depth_far"] = 4.0
+  path_other = tmp_path / "d2r_other.yaml"
+  path_other.write_text(yaml.safe_dump(other))
+  with pytest.raises(ValueError, match=r"model.depth_near/depth_far: Depth2Ray was trained on depth frames of "
+                                       r"\[near, far\] = \[0.0, 4.0\] m, the camera gives \[0.0, 2.0\] m or \[0.0, 6.0\] m"):
+    mod.main(["--phase", "depth2ray", "--config", str(path_other), "--device", "cpu", "--run-root", str(tmp_path),
+              "--name", "other"])
+  # the net trained on 6 m frames refuses a camera without the far view: the same scene, other pixel values
+  del other["env"]["depth"]["far_view"]
+  other["model"]["depth_far"] = 2.0
+  path_other.write_text(yaml.safe_dump(other))
+  with pytest.raises(ValueError, match=r"ray_source depth: Depth2Ray was trained on depth frames of \[near, far\] = "
+                                       r"\[0.0, 6.0\] m, the camera gives \[0.0, 2.0\] m"):
+    mod.main(["--phase", "depth2ray", "--config", str(path_other), "--device", "cpu", "--resume", str(run_dir),
               "--eval-only", "--eval-episodes", "4", "--avoid-policy", str(policy)])
+  # ... and a net on 2 m frames trains and drives from the camera's 2 m image
+  two = mod.main(["--phase", "depth2ray", "--config", str(path_other), "--device", "cpu", "--run-root", str(tmp_path),
+                  "--name", "two_metres", "--eval-episodes", "4", "--avoid-policy", str(policy)])
+  assert two["avoid_eval"]["depth2ray_rays"]["episodes"] == 4
+  assert load_depth2ray(Path(two["run_dir"])).cfg.depth_far == 2.0
 
   # --max-minutes bounds the whole phase: with no time left, collection keeps what one refresh gave
   # (one sample per world) instead of the 10000 asked for, and training stops after one epoch

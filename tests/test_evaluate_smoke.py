@@ -105,3 +105,47 @@ def test_cpu_smoke_evaluation_writes_every_output(tmp_path):
   assert videos and all((out / v["path"]).is_file() and apng_frame_count(out / v["path"]) == v["frames"] >= 2
                         for v in videos)
   assert {v["method"] for v in videos} >= {"parkour_only", "avoid_only"} and rec["video_renderer"]
+
+
+def test_avoid_on_depth2ray_rays(tmp_path):
+  """--avoid-rays depth2ray: the avoid policy (and reach-avoid's distance check) run on the shipped
+  Depth2Ray's rays from the camera's 6 m view; the tables and the record say so."""
+  cfg = yaml.safe_load((ROOT / "configs" / "eval" / "default.yaml").read_text())
+  cfg["checkpoints"].update(parkour=str(teacher_export(tmp_path / "teacher.pt")), avoid=str(AVOID))
+  cfg["env"]["task"].update(episode_length_s=0.6, stall_terminate_s=0.3)
+  path = tmp_path / "eval.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  out = tmp_path / "out"
+  load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "2", "--out", str(out), "--no-videos",
+                      "--suite", "paper_tracks", "--methods", "avoid_only,reach_avoid", "--avoid-rays", "depth2ray"])
+  rec = json.loads((out / "evaluation.json").read_text())
+  s = rec["suites"]["paper_tracks"]
+  assert s["methods"]["avoid_only"]["summary"]["episodes"] == 2 and s["methods"]["reach_avoid"]["summary"]["episodes"] == 2
+  assert s["checkpoints"]["avoid"]["rays"] == "depth2ray (depth_far)" and len(s["checkpoints"]["depth2ray"]["sha256"]) == 64
+  assert rec["config"]["avoid_rays"] == "depth2ray"
+  assert "Depth2Ray's rays predicted from the depth camera (the paper's deployment) (`avoid_rays: depth2ray`)" in (
+    out / "table1.md").read_text()
+
+
+def test_avoid_policy_on_depth_replaces_only_the_rays(tmp_path):
+  from parkoursafe.rl.depth2ray import Depth2Ray, Depth2RayConfig
+  from parkoursafe.rl.policies import AvoidPolicy, AvoidPolicyOnDepth
+
+  class Tail(torch.nn.Module):  # actions = the observation's last 11 columns (the rays) and its first
+    def forward(self, x):
+      return torch.cat([x[:, -11:], x[:, :1]], dim=1)
+
+  torch.jit.script(Tail()).save(str(tmp_path / "tail.pt"))
+  d2r = Depth2Ray(Depth2RayConfig(depth_height=8, depth_width=8, widths=(2, 2, 2, 2))).eval()
+  with torch.no_grad():
+    for p in d2r.parameters():
+      p.zero_()
+    d2r.head.bias.copy_(torch.linspace(-1.0, 1.0, 11))  # the same encoded rays for any frame
+  policy = AvoidPolicyOnDepth(AvoidPolicy(tmp_path / "tail.pt"), d2r, "depth_far", clip=0.5)
+  avoid = torch.randn(3, 57)
+  obs = TensorDict({"avoid": avoid.clone(), "depth_far": torch.rand(3, 8, 8) - 0.5}, batch_size=[3])
+  act = policy.act(obs)
+  assert torch.equal(act[:, :11], torch.linspace(-1.0, 1.0, 11).clamp(-0.5, 0.5).expand(3, 11))  # clipped as the env does
+  assert torch.equal(act[:, 11], avoid[:, 0]) and torch.equal(obs["avoid"], avoid)  # the rest as given, input untouched
+  with pytest.raises(KeyError, match="depth_far"):
+    policy.act(TensorDict({"avoid": avoid}, batch_size=[3]))

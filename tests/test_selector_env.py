@@ -189,7 +189,7 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   data = load_dataset(ds)
   assert len(data.ep_length) >= 2 * N and data.ep_length.sum() == N * 120 and data.ep_val.any() and (~data.ep_val).any()
   # distinct frames: about one per update_every steps, plus each episode's first observation
-  every = e["depth"]["update_every"] if "depth" in e else 5
+  every = e.get("depth", {}).get("update_every", 5)
   assert len(data.frame_t) <= N * 120 // every + N + len(data.ep_length)
   assert np.all(np.diff(data.frame_t)[np.diff(data.frame_ep) == 0] >= 1)
   r = out["results"][0]

@@ -303,6 +303,35 @@ def test_noise_and_dropout_are_seeded_and_off_by_default(scene):
   assert not torch.equal(a.image.cpu(), ia)
 
 
+@pytest.mark.parametrize("resize", ["bilinear", "nearest"])
+def test_far_view_is_the_image_of_a_farther_camera(scene, resize):
+  """One render, two ranges: `image` is bit-identical to a 2 m camera's, `image_far` to a 6 m
+  camera's (noise, latency and pitch included), and the far view matches mj_ray clipped at 6 m."""
+  sim, refs = scene
+  base = DepthCameraConfig(far=2.0, resize=resize, noise_std=0.03, seed=5)
+  both = DepthCamera(sim, dataclasses.replace(base, far_view=6.0))
+  near, far = DepthCamera(sim, base), DepthCamera(sim, dataclasses.replace(base, far=6.0))
+  assert near.image_far is None and both.image_far.shape == both.image.shape
+  for _ in range(3):
+    for cam in (both, near, far):
+      cam.refresh()
+    assert torch.equal(both.image, near.image) and torch.equal(both.image_far, far.image)
+  assert not torch.equal(both.image, both.image_far)
+  clean = dataclasses.replace(base, noise_std=0.0, latency=0, far=6.0)
+  cam = DepthCamera(sim, dataclasses.replace(clean, far=2.0, far_view=6.0))
+  cam.refresh()
+  pitch = cam.pitch_offset.cpu().numpy().astype(np.float64)
+  metres = ((cam.image_far + 0.5) * 6.0).cpu().numpy()
+  seen_far = 0.0
+  for w, ref in enumerate(refs):
+    expect = ref_image(ref, _qpos(sim, w), clean, cam.cam_id, float(pitch[w]))
+    assert np.abs(metres[w] - expect).max() < ATOL, f"world {w}"
+    seen_far += np.mean((expect > 2.0) & (expect < 6.0))
+  assert seen_far > 0  # the far view holds what the 2 m image cannot
+  with pytest.raises(ValueError, match="far_view = 1.5 must be 0"):
+    DepthCameraConfig(far=2.0, far_view=1.5)
+
+
 # ----------------------------------------------------------------------------- ray fan
 
 

@@ -30,6 +30,11 @@ def test_shipped_student_depth2ray_and_selector_load():
   rays = d2r(torch.zeros(2, d2r.cfg.depth_height, d2r.cfg.depth_width))
   assert rays.shape == (2, d2r.cfg.num_rays) and torch.isfinite(rays).all()
   assert not d2r.training  # the loader hands out the eval-mode (clamped) net
+  # the evaluation's camera delivers frames in the range the shipped net was trained on (its 6 m far view)
+  from parkoursafe.eval.config import load_eval_config
+  from parkoursafe.rl.depth2ray import camera_view
+
+  assert camera_view(d2r.cfg, load_eval_config(ROOT / "configs" / "eval" / "default.yaml").env.depth) == "depth_far"
   model, theta, rec = load_predictor(ROOT / CKPT["selector"] / "predictor.pt")
   # the directory name is the cell (model_n<history>_<input>) the evaluation reports it as
   assert Path(CKPT["selector"]).name == f"{rec['model']}_n{rec['history']}_{rec['input']}"

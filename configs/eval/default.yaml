@@ -64,5 +64,6 @@ env:
     pitch_offset_deg: [0.0, 0.0]
     noise_std: 0.0
     dropout_prob: 0.0
+    far_view: 6.0                 # the shipped Depth2Ray's 6 m frames (obs "depth_far"); the student keeps its 2 m image
   rays: {num_rays: 11, fov_deg: 90.0, min_range: 0.1, max_range: 6.0}
   avoid_obs: {time_horizon_s: 9.0}   # the avoid policy's episode length (configs/train_avoid.yaml): its time input

@@ -1,5 +1,5 @@
-# configs/train_depth2ray_cpu.yaml with its bases merged in
-# base chain: configs/train_depth2ray_cpu.yaml -> configs/train_depth2ray.yaml
+# configs/train_depth2ray_far_cpu.yaml with its bases merged in
+# base chain: configs/train_depth2ray_far_cpu.yaml -> configs/train_depth2ray_far.yaml -> configs/train_depth2ray.yaml
 env:
   num_envs: 128
   seed: 7
@@ -20,7 +20,7 @@ env:
   reward: {only_positive_rewards: true}
   task: {episode_length_s: 9.0, timer_randomization_s: 2.0, terminate_on_trunk_contact: true}
   rays: {num_rays: 11, fov_deg: 90.0, min_range: 0.1, max_range: 6.0}
-  depth: {out_width: 87, out_height: 58, far: 2.0, update_every: 5, latency: 1}
+  depth: {out_width: 87, out_height: 58, far: 6.0, update_every: 5, latency: 1}
   obs: {use_depth: true, ray_source: privileged}
 model:
   depth_height: 58
@@ -30,5 +30,6 @@ model:
   num_rays: 11
   min_range: 0.1
   max_range: 6.0
+  depth_far: 6.0
 data: {num_samples: 60000, val_fraction: 0.2, random_action_scale: 0.3, policy_action_noise: 0.5}
 train: {epochs: 12, batch_size: 512, learning_rate: 0.001, seed: 0}

@@ -97,7 +97,7 @@ def _time_left_fraction(env, o: AvoidObsConfig) -> torch.Tensor:
   return torch.clamp(env.time_left, max=o.time_horizon_s) / o.time_horizon_s
 
 
-_DEPTH_STATE = ("ring", "image_wp", "pitch_wp", "reset_count", "frame_count")
+_DEPTH_STATE = ("ring", "image_wp", "ring_far", "image_far_wp", "pitch_wp", "reset_count", "frame_count")
 
 
 def depth_camera_state(camera: DepthCamera) -> dict:
@@ -212,6 +212,8 @@ class AvoidEnv(NavigationEnv):
     groups = dict(policy=policy, critic=torch.clamp(critic, -o.clip, o.clip))
     if self.depth_camera is not None:
       groups["depth"] = self.depth_camera.image.clone()  # the camera overwrites its buffer in place
+      if self.depth_camera.image_far is not None:
+        groups["depth_far"] = self.depth_camera.image_far.clone()  # depth.far_view: Depth2Ray's range
     return self._obs_dict(**groups)
 
   # ------------------------------------------------------------------ reward and cost

@@ -503,6 +503,8 @@ class ParkourEnv(NavigationEnv):
                   history=clip(history), lin_vel=clip(self.base_lin_vel * o.lin_vel_scale))
     if self.depth_camera is not None:
       groups["depth"] = self.depth_camera.image.clone()  # the camera overwrites its buffer in place
+      if self.depth_camera.image_far is not None:
+        groups["depth_far"] = self.depth_camera.image_far.clone()  # depth.far_view: Depth2Ray's range
     if self.ray_fan is not None:
       groups["rays"] = self.ray_fan.encoded.clone()
       groups["avoid"] = avoid_policy_observation(self, self.ray_fan.encoded, self.env_cfg.avoid_obs)

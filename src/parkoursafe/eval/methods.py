@@ -91,11 +91,11 @@ def load_avoid_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
 
 def load_depth2ray_model(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
   path = checkpoint_file(ckpts.depth2ray, "Depth2Ray", "train one: scripts/train_parkour.py --phase depth2ray")
-  from parkoursafe.rl.depth2ray import check_camera_range, load_depth2ray
+  from parkoursafe.rl.depth2ray import camera_view, load_depth2ray
 
   model = load_depth2ray(path).to(env.device).eval()
   if env.depth_camera is not None:
-    check_camera_range(model.cfg, env.depth_camera.cfg, str(path))
+    camera_view(model.cfg, env.depth_camera.cfg, str(path))  # fails on a camera of another depth range
   return model, {"path": str(ckpts.depth2ray), **_file_record(path)}
 
 
@@ -110,8 +110,10 @@ class PolicyCache:
   """Loads each policy once per env (several methods share the parkour and avoid policies) and
   remembers the reason when one cannot be loaded."""
 
-  def __init__(self, ckpts: CheckpointsConfig, env):
-    self.ckpts, self.env = ckpts, env
+  def __init__(self, ckpts: CheckpointsConfig, env, avoid_rays: str = "privileged"):
+    if avoid_rays not in ("privileged", "depth2ray"):
+      raise ValueError(f"avoid_rays must be privileged or depth2ray, got {avoid_rays!r}")
+    self.ckpts, self.env, self.avoid_rays = ckpts, env, avoid_rays
     self._loaded: dict[str, tuple[object, dict] | MethodUnavailable] = {}
     self.records: dict[str, dict] = {}
 
@@ -121,12 +123,27 @@ class PolicyCache:
       try:
         self._loaded[which] = loader(self.ckpts, self.env)
         self.records[which] = self._loaded[which][1]
+        if which == "avoid" and self.avoid_rays == "depth2ray":
+          self._loaded[which] = (self._avoid_on_depth(self._loaded[which][0]), self.records[which])
       except MethodUnavailable as e:
         self._loaded[which] = e
     got = self._loaded[which]
     if isinstance(got, MethodUnavailable):
       raise MethodUnavailable(str(got))
     return got[0]
+
+
+  def _avoid_on_depth(self, avoid):
+    """The avoid policy on Depth2Ray's rays (avoid_rays: depth2ray); the rays' source goes in its record."""
+    from parkoursafe.rl.depth2ray import camera_view
+    from parkoursafe.rl.policies import AvoidPolicyOnDepth
+
+    if self.env.depth_camera is None:
+      raise MethodUnavailable("avoid_rays depth2ray needs the depth camera (env.obs.use_depth: true)")
+    d2r = self.get("depth2ray")
+    key = camera_view(d2r.cfg, self.env.depth_camera.cfg, "avoid_rays depth2ray")
+    self.records["avoid"] = {**self.records["avoid"], "rays": f"depth2ray ({key})"}
+    return AvoidPolicyOnDepth(avoid, d2r, key, self.env.env_cfg.avoid_obs.clip)
 
 
 # ------------------------------------------------------------------------------------------ methods
@@ -147,8 +164,11 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
 
   if name == "oracle":
     return runtime.OracleSelector(env, parkour, avoid, name=name)
-  if name == "reach_avoid":
-    return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, FeatureExtractor("ray"), name=name)
+  if name == "reach_avoid":  # its distance check reads the rays the avoid policy acts on
+    rays = FeatureExtractor("ray")
+    if policies.avoid_rays == "depth2ray":
+      rays = FeatureExtractor("depth_image", depth2ray=policies.get("depth2ray"), camera_cfg=env.depth_camera.cfg)
+    return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, rays, name=name)
   path = checkpoint_file(selector_checkpoint(name, ckpts), "selector predictor",
                          "train it: scripts/train_selector.py (one cell, or --grid for Table II)")
   from parkoursafe.selector.train import load_predictor
@@ -158,7 +178,8 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   if kind == "depth_latent" and not getattr(parkour, "is_student", False):
     raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
   depth2ray = policies.get("depth2ray") if kind == "depth_image" else None
-  features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray)
+  camera = env.depth_camera.cfg if env.depth_camera is not None else None
+  features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera_cfg=camera)
   policies.records[name] = {"path": str(path), **_file_record(path), "theta": theta}
   return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name)
 

@@ -246,7 +246,7 @@ def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], epis
   num_terrains = len(t.kinds) * t.num_levels * t.num_variants  # TerrainBank's size
   schedule = episode_schedule(suite.seed, num_terrains, num_envs, quota)
   env = NavigationEvalEnv(env_cfg, schedule, cfg.goal_radius, cfg.skip_passed_waypoints, device=device)
-  policies = PolicyCache(cfg.checkpoints, env)
+  policies = PolicyCache(cfg.checkpoints, env, avoid_rays=cfg.avoid_rays)
   max_steps = int(math.ceil(cfg.max_steps_factor * quota * (env.max_episode_length + 1)))
   result = SuiteResult(suite, num_envs, quota, {}, {}, {}, {}, env.bank, {})
   for name in methods:

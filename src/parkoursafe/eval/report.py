@@ -85,10 +85,15 @@ def by_level(result: SuiteResult, name: str) -> dict:
 
 
 # ------------------------------------------------------------------------------------------ Markdown
-def table1_markdown(results: list[SuiteResult], methods: list[str]) -> str:
+AVOID_RAYS = {"privileged": "the privileged 2-D ray fan",
+              "depth2ray": "Depth2Ray's rays predicted from the depth camera (the paper's deployment)"}
+
+
+def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: str = "privileged") -> str:
   lines = ["# Table I: navigation methods", "",
            "Success = goal reached (base within the goal radius) with no fall and no prolonged stall before the "
            "time limit; completion time over successful episodes. 95 % CIs: Wilson for rates, bootstrap for means.",
+           f"The avoid policy acts on {AVOID_RAYS[avoid_rays]} (`avoid_rays: {avoid_rays}`).",
            PAPER_NOTE, ""]
   head = ("| Method | Success rate | Avg. completion time (s) | Collision rate | Episode cost (Eq. 16) | "
           "Time in parkour | Switches / episode | Episodes | Paper success | Paper time |")
@@ -255,7 +260,7 @@ def write_outputs(cfg: EvalConfig, results: list[SuiteResult], methods: list[str
   t2 = next((r for r in results if r.suite.name == cfg.table2_suite), None)
   paths = {"table1": out / "table1.md", "table2": out / "table2.md", "csv": out / "episodes.csv",
            "json": out / "evaluation.json", "plot": out / "success_time.png"}
-  paths["table1"].write_text(table1_markdown(results, table1_methods))
+  paths["table1"].write_text(table1_markdown(results, table1_methods, cfg.avoid_rays))
   paths["table2"].write_text(table2_markdown(t2, cfg.table2_suite))
   write_episodes_csv(results, paths["csv"])
   bar_chart(results, table1_methods, paths["plot"])

@@ -47,18 +47,30 @@ class Depth2RayConfig:
   min_range: float = bounded(0.1, 1e-6, None)  # the RayFan's clip range (predictions are clamped to it)
   max_range: float = bounded(6.0, 1e-6, None)
   # the depth range [near, far] the training frames were normalised with: a frame of another range
-  # means other pixel values for the same scene, so users check it (check_camera_range)
+  # means other pixel values for the same scene, so users check it (camera_view)
   depth_near: float = bounded(0.0, 0.0, 100.0)
   depth_far: float = bounded(2.0, 0.01, 100.0)
 
 
-def check_camera_range(cfg: Depth2RayConfig, camera_cfg, where: str = "") -> None:
-  """Fails unless the camera delivers frames in the depth range the net was trained on."""
-  got, want = (float(camera_cfg.near), float(camera_cfg.far)), (cfg.depth_near, cfg.depth_far)
-  if any(abs(a - b) > 1e-6 for a, b in zip(got, want)):
-    raise ValueError(f"{where + ': ' if where else ''}Depth2Ray was trained on depth frames of "
-                     f"[near, far] = [{want[0]}, {want[1]}] m, the camera gives [{got[0]}, {got[1]}] m "
-                     "(depth.near / depth.far)")
+def camera_view(cfg: Depth2RayConfig, camera_cfg, where: str = "") -> str:
+  """The camera's view in the depth range the net was trained on: "depth" (its image, [near, far])
+  or "depth_far" (its far view, [near, far_view]), also the names of their observation groups.
+  Fails when neither matches: a frame of another range means other pixel values for the same scene."""
+  want = (cfg.depth_near, cfg.depth_far)
+  views = {"depth": (camera_cfg.near, camera_cfg.far)}
+  if camera_cfg.far_view > 0:
+    views["depth_far"] = (camera_cfg.near, camera_cfg.far_view)
+  for key, got in views.items():
+    if all(abs(float(a) - b) <= 1e-6 for a, b in zip(got, want)):
+      return key
+  have = " or ".join(f"[{a}, {b}] m" for a, b in views.values())
+  raise ValueError(f"{where + ': ' if where else ''}Depth2Ray was trained on depth frames of [near, far] = "
+                   f"[{want[0]}, {want[1]}] m, the camera gives {have} (depth.near / depth.far / depth.far_view)")
+
+
+def camera_image(camera, key: str) -> torch.Tensor:
+  """The DepthCamera's delivered frames of view `key` (camera_view's answer)."""
+  return camera.image_far if key == "depth_far" else camera.image
 
 
 class BasicBlock(nn.Module):
@@ -160,12 +172,14 @@ class DepthRays:
   def __init__(self, model: Depth2Ray):
     self.model = model.eval()
     self.history: FrameHistory | None = None
+    self.view: str | None = None
 
   @torch.no_grad()
   def __call__(self, env) -> torch.Tensor:
-    image = env.depth_camera.image
+    if self.view is None:
+      self.view = camera_view(self.model.cfg, env.depth_camera.cfg, "ray_source depth")
+    image = camera_image(env.depth_camera, self.view)
     if self.history is None or self.history.buf.shape[0] != image.shape[0]:
-      check_camera_range(self.model.cfg, env.depth_camera.cfg, "ray_source depth")
       self.history = FrameHistory(self.model.cfg.frames, image)
     else:
       reset = env.episode_length_buf == 0  # worlds (re)started this step hold a fresh frame
@@ -178,7 +192,7 @@ class DepthRays:
 @torch.no_grad()
 def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed: int = 0,
                        action_scale: float = 0.3, policy_noise: float = 0.0, max_steps: int | None = None,
-                       max_seconds: float | None = None, log=None) -> dict[str, torch.Tensor]:
+                       max_seconds: float | None = None, log=None, view: str = "depth") -> dict[str, torch.Tensor]:
   """Steps `env` (AvoidEnv with obs.use_depth) until `num_samples` samples; one sample per world at
   every refresh step. Actions: `policy(obs["policy"])` if given, else smooth random actions
   (an AR(1) process, std `action_scale`). `policy_noise`: that AR(1) process, with this std, is added
@@ -187,6 +201,7 @@ def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed
   Host copies once per refresh (float16 frames).
   `max_seconds`: stop early, with what has been collected, once this wall-clock budget is spent
   (a CPU run of a few worlds would otherwise collect for hours); `log` gets progress lines.
+  `view`: the camera's image ("depth") or its far view ("depth_far"), see `camera_view`.
 
   Returns depth (S, K, H, W) float16, rays (S, R) encoded float32, world (S,), episode (S,) long."""
   import time
@@ -197,7 +212,7 @@ def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed
   gen = torch.Generator(device=env.device).manual_seed(seed)
   n = env.num_envs
   obs = env.get_observations()
-  hist = FrameHistory(frames, env.depth_camera.image)
+  hist = FrameHistory(frames, camera_image(env.depth_camera, view))
   episode = torch.zeros(n, dtype=torch.long, device=env.device)
   smooth = torch.zeros(n, 12, device=env.device)  # the AR(1) process (zero without noise)
   world = torch.arange(n, device=env.device)
@@ -214,7 +229,7 @@ def collect_depth_rays(env, num_samples: int, frames: int = 1, policy=None, seed
     obs, _, dones, _ = env.step(act)
     steps += 1
     episode = episode + dones.long()
-    frames_now = hist.observe(env.depth_camera.image, bool(env.depth_refreshed), dones)
+    frames_now = hist.observe(camera_image(env.depth_camera, view), bool(env.depth_refreshed), dones)
     if env.depth_refreshed:
       out["depth"].append(frames_now.to(torch.float16).cpu())
       out["rays"].append(env.rays.encoded.clone().cpu())

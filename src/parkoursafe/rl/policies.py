@@ -52,3 +52,33 @@ class AvoidPolicy:
 
   def reset(self, dones: torch.Tensor | None = None) -> None:
     """Feed-forward actor: nothing to reset (kept for the common policy interface)."""
+
+
+class AvoidPolicyOnDepth:
+  """The avoid policy on Depth2Ray's rays from the depth camera instead of the privileged fan (the
+  paper's deployment, Sec. III-D): the last R columns of its observation (the encoded rays, the last
+  block of `avoid_policy_observation`) are replaced by `depth2ray(obs[depth_key])`. `depth_key` is the
+  camera view in the net's depth range (rl/depth2ray.py camera_view). Same interface as AvoidPolicy."""
+
+  def __init__(self, avoid: AvoidPolicy, depth2ray, depth_key: str = "depth", clip: float = 100.0):
+    self.avoid, self.depth2ray, self.depth_key, self.clip = avoid, depth2ray.eval(), depth_key, float(clip)
+    self.path, self.sha256, self.device = avoid.path, avoid.sha256, avoid.device
+    self._obs: torch.Tensor | None = None  # the observation with the predicted rays, reused every step
+
+  def observation(self, obs: TensorDict) -> torch.Tensor:
+    if self.depth_key not in obs.keys():
+      raise KeyError(f"the avoid policy on depth needs the observation group '{self.depth_key}' (the depth camera)")
+    base = self.avoid.observation(obs)
+    rays = self.depth2ray(obs[self.depth_key].float())
+    if self._obs is None or self._obs.shape != base.shape:
+      self._obs = torch.empty_like(base, dtype=torch.float32)
+    self._obs.copy_(base)
+    self._obs[:, -rays.shape[1]:] = torch.clamp(rays, -self.clip, self.clip)
+    return self._obs
+
+  @torch.no_grad()
+  def act(self, obs: TensorDict) -> torch.Tensor:
+    return self.avoid.module(self.observation(obs))
+
+  def reset(self, dones: torch.Tensor | None = None) -> None:
+    self.avoid.reset(dones)

@@ -336,13 +336,12 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
   if "depth_image" in cfg.inputs:
     if not cfg.depth2ray:
       raise ValueError("input depth_image needs collect.depth2ray (a trained Depth2Ray)")
-    from parkoursafe.rl.depth2ray import check_camera_range, load_depth2ray
+    from parkoursafe.rl.depth2ray import load_depth2ray
 
     depth2ray = load_depth2ray(cfg.depth2ray, map_location=env.device)
-    if env.depth_camera is not None:
-      check_camera_range(depth2ray.cfg, env.depth_camera.cfg, f"collect.depth2ray {cfg.depth2ray}")
-  extractors = {k: FeatureExtractor(k, parkour=parkour if k == "depth_latent" else None, depth2ray=depth2ray)
-                for k in cfg.inputs}
+  camera = env.depth_camera.cfg if env.depth_camera is not None else None
+  extractors = {k: FeatureExtractor(k, parkour=parkour if k == "depth_latent" else None, depth2ray=depth2ray,
+                                    camera_cfg=camera) for k in cfg.inputs}
   clock = RefreshClock(env, cfg.refresh_every)
   collector = SelectorCollector(env, parkour, extractors, clock, cfg.chunk_steps)
 

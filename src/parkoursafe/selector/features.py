@@ -23,7 +23,7 @@ class FeatureExtractor:
   """`__call__(obs) -> (N, dim)` for one input kind. `parkour` is needed for depth_latent (its
   depth_latent must exist: a teacher fallback raises), `depth2ray` for depth_image."""
 
-  def __init__(self, kind: str, parkour=None, depth2ray=None):
+  def __init__(self, kind: str, parkour=None, depth2ray=None, camera_cfg=None):
     if kind not in INPUTS:
       raise ValueError(f"unknown selector input {kind!r}; use one of {list(INPUTS)}")
     if kind == "depth_latent" and parkour is None:
@@ -33,6 +33,13 @@ class FeatureExtractor:
     if kind == "depth_image" and getattr(getattr(depth2ray, "cfg", None), "frames", 1) != 1:
       raise ValueError("input depth_image takes a single-frame Depth2Ray (frames: 1): the window already holds history")
     self.kind, self.parkour, self.depth2ray = kind, parkour, depth2ray
+    # the observation group in the net's depth range: the image or the far view of `camera_cfg`
+    # (the env's DepthCameraConfig; without it, "depth")
+    self.depth_key = "depth"
+    if kind == "depth_image" and camera_cfg is not None:
+      from parkoursafe.rl.depth2ray import camera_view
+
+      self.depth_key = camera_view(depth2ray.cfg, camera_cfg, "selector input depth_image")
 
   @torch.no_grad()
   def __call__(self, obs: TensorDict) -> torch.Tensor:
@@ -42,9 +49,10 @@ class FeatureExtractor:
       if "rays" not in obs.keys():
         raise KeyError("input ray needs the observation group 'rays' (ParkourObsConfig.use_rays: true)")
       return obs["rays"].float()
-    if "depth" not in obs.keys():
-      raise KeyError("input depth_image needs the observation group 'depth' (ParkourObsConfig.use_depth: true)")
-    return self.depth2ray(obs["depth"]).float()
+    if self.depth_key not in obs.keys():
+      raise KeyError(f"input depth_image needs the observation group '{self.depth_key}' "
+                     "(ParkourObsConfig.use_depth: true; depth_far: depth.far_view > 0)")
+    return self.depth2ray(obs[self.depth_key]).float()
 
 
 class RefreshClock:

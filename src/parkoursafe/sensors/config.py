@@ -48,6 +48,11 @@ class DepthCameraConfig:
   resize: str = choice("bilinear", ("bilinear", "nearest"))
   near: float = bounded(0.0, 0.0, 100.0)
   far: float = bounded(2.0, 0.01, 100.0)
+  # > far: a second delivered image of the same render normalised to [near, far_view] (`image_far`,
+  # obs group "depth_far"), e.g. 6 m for Depth2Ray beside the student's 2 m. The render then reaches
+  # far_view, and the main image clips each raw sample at `far` before resizing, so it is the same
+  # as without the far view. 0 = none.
+  far_view: float = bounded(0.0, 0.0, 100.0)
   # per-world pitch offset (deg, positive looks down) added to the model camera's nominal pitch
   # (RobotConfig.camera_pitch_deg); resampled uniformly in this range at every reset
   pitch_offset_deg: tuple[float, float] = bounded((-5.0, 5.0), -45.0, 45.0)
@@ -58,7 +63,7 @@ class DepthCameraConfig:
   seed: int = bounded(0, 0, 2**31 - 1)
 
   def __post_init__(self):
-    if not _in_range(self, "crop", "width", "height", "near", "far", "pitch_offset_deg") or len(self.crop) != 4:
+    if not _in_range(self, "crop", "width", "height", "near", "far", "far_view", "pitch_offset_deg") or len(self.crop) != 4:
       return
     left, right, top, bottom = self.crop
     if left + right >= self.width:
@@ -67,9 +72,16 @@ class DepthCameraConfig:
       raise ValueError(f"crop: top + bottom = {top + bottom} leaves no row of height = {self.height}")
     if self.near >= self.far:
       raise ValueError(f"near = {self.near} must be < far = {self.far}")
+    if self.far_view and self.far_view <= self.far:
+      raise ValueError(f"far_view = {self.far_view} must be 0 (none) or > far = {self.far}")
     lo, hi = self.pitch_offset_deg
     if lo > hi:
       raise ValueError(f"pitch_offset_deg: low {lo} > high {hi}")
+
+  @property
+  def render_far(self) -> float:
+    """How far the render reaches: the farthest delivered range."""
+    return max(self.far, self.far_view)
 
   @property
   def crop_width(self) -> int:

@@ -4,7 +4,10 @@ Per world and refresh: the camera pose comes from the free joint (qpos, the curr
 per-world pitch offset turns it about the trunk's y axis, every pixel casts one ray against the
 terrain (plane + boxes, never the robot), planar depth is clipped to [near, far] (misses read
 far), then cropped, resized, optionally noised, normalised to [-0.5, 0.5] and written into a
-ring of `latency + 1` frames. `image` always holds the frame of `latency` refreshes ago.
+ring of `latency + 1` frames. `image` always holds the frame of `latency` refreshes ago. With
+`far_view` > far the render reaches far_view and a second image (`image_far`, its own ring) is
+normalised to [near, far_view]; `image` clips each raw sample at far before resizing, so it is
+unchanged by the far view.
 
 Backends (all exact, same pixel rays):
   warp        this package's kernel: per world, the camera origin and rotation in each box's
@@ -73,7 +76,8 @@ class DepthCamera:
 
   Outputs (zero-copy torch views of Warp arrays, updated in place):
     image        (N, out_height, out_width) delivered frames, normalised to [-0.5, 0.5]
-    raw_depth    (N, height, width) the latest rendered raw frame, metres in [near, far]
+    image_far    (N, out_height, out_width) with cfg.far_view > 0: the same frames in [near, far_view]
+    raw_depth    (N, height, width) the latest rendered raw frame, metres in [near, render_far]
     pitch_offset (N,) per-world pitch offsets (rad, positive looks down); resampled at reset,
                  writable (the next refresh uses the new values)
 
@@ -95,7 +99,7 @@ class DepthCamera:
     self.num_out = cfg.out_width * cfg.out_height
     # a hit farther than this along any pixel ray has planar depth > far: culled, reads far (exact)
     cos_min = float(np.min(-self.directions[:, 2]))
-    self.max_t = float(cfg.far / cos_min * (1 + 1e-5) + 1e-4)
+    self.max_t = float(cfg.render_far / cos_min * (1 + 1e-5) + 1e-4)
     self.steps = 0  # update() calls so far (host counter: picks refresh steps, never synchronises)
     self._runner = GraphRunner(sim.device, graph_capture)
     ncam = sim.mj_model.ncam
@@ -110,12 +114,17 @@ class DepthCamera:
       self.raw = wp.zeros((n, self.num_pixels), **f32)
       self.ring = wp.zeros((cfg.latency + 1, n, self.num_out), **f32)
       self.image_wp = wp.zeros((n, self.num_out), **f32)
+      # the far view (cfg.far_view > 0): its own latency ring, from the same render
+      nf = 1 if cfg.far_view > 0 else 0
+      self.ring_far = wp.zeros((cfg.latency + 1, n * nf, self.num_out), **f32)
+      self.image_far_wp = wp.zeros((n * nf, self.num_out), **f32)
       self.frame_count = wp.zeros(1, dtype=int)
       self._mount_pos = wp.vec3(*pos.astype(np.float32))
       self._mount_mat = wp.mat33(*mat.astype(np.float32).ravel())
       self._build_backend()
     t = wp.to_torch
     self.image = t(self.image_wp).view(n, cfg.out_height, cfg.out_width)
+    self.image_far = t(self.image_far_wp).view(n, cfg.out_height, cfg.out_width) if cfg.far_view > 0 else None
     self.raw_depth = t(self.raw).view(n, cfg.height, cfg.width)
     self.pitch_offset = t(self.pitch_wp)
     self._mask_t = t(self.mask)
@@ -158,8 +167,9 @@ class DepthCamera:
       raise ValueError(f"unknown depth backend {cfg.backend!r}")
 
   def _render_raw(self, masked: bool) -> None:
-    """Camera poses -> self.raw (N, pixels), metres clipped to [near, far]."""
+    """Camera poses -> self.raw (N, pixels), metres clipped to [near, render_far]."""
     cfg, n, p, sim = self.cfg, self.num_worlds, self.num_pixels, self.sim
+    far = cfg.render_far
     wp.launch(kernels.camera_pose, dim=n,
               inputs=[sim.d.qpos, self.cam_id, self._mount_pos, self._mount_mat, self.pitch_wp],
               outputs=[self.cam_xpos, self.cam_xmat])
@@ -170,7 +180,7 @@ class DepthCamera:
                 outputs=[self.geo_o, self.geo_m, self.geo_h, self.geo_count])
       wp.launch(kernels.depth_cast, dim=(n, p),
                 inputs=[self.dirs, self.geo_o, self.geo_m, self.geo_h, self.geo_count, self.max_t, cfg.near,
-                        cfg.far, self.mask, masked],
+                        far, self.mask, masked],
                 outputs=[self.raw])
     elif cfg.backend == "mjw_rays":
       import mujoco_warp as mjw
@@ -179,25 +189,29 @@ class DepthCamera:
                 inputs=[self.dirs, self.cam_xpos, self.cam_xmat, self.cam_id], outputs=[self.pnt, self.vec])
       mjw.rays(sim.m, self._cam_data, self.pnt, self.vec, self.geomgroup, True, self.bodyexclude, self.dist,
                self.geomid, self.normal)
-      wp.launch(kernels.depth_from_distance, dim=(n, p), inputs=[self.dirs, self.dist, cfg.near, cfg.far],
+      wp.launch(kernels.depth_from_distance, dim=(n, p), inputs=[self.dirs, self.dist, cfg.near, far],
                 outputs=[self.raw])
     else:
       import mujoco_warp as mjw
 
       mjw.refit_bvh(sim.m, self._cam_data, self.rc)  # box slots move at resets
       mjw.render(sim.m, self._cam_data, self.rc)
-      wp.launch(kernels.depth_from_render, dim=(n, p), inputs=[self.rc.depth_data, cfg.near, cfg.far],
+      wp.launch(kernels.depth_from_render, dim=(n, p), inputs=[self.rc.depth_data, cfg.near, far],
                 outputs=[self.raw])
 
   def _process(self, fill: bool) -> None:
     cfg = self.cfg
-    wp.launch(
-      kernels.depth_process, dim=(self.num_worlds, self.num_out),
-      inputs=[self.raw, cfg.width, cfg.crop[0], cfg.crop[2], cfg.crop_width, cfg.crop_height, cfg.out_width,
-              cfg.out_height, cfg.resize == "bilinear", cfg.near, cfg.far, cfg.noise_std, cfg.dropout_prob,
-              cfg.seed, self.frame_count, cfg.latency, fill, self.mask, self.reset_count],
-      outputs=[self.ring, self.image_wp],
-    )
+    views = [(cfg.far, self.ring, self.image_wp)]
+    if cfg.far_view > 0:
+      views.append((cfg.far_view, self.ring_far, self.image_far_wp))
+    for far, ring, image in views:
+      wp.launch(
+        kernels.depth_process, dim=(self.num_worlds, self.num_out),
+        inputs=[self.raw, cfg.width, cfg.crop[0], cfg.crop[2], cfg.crop_width, cfg.crop_height, cfg.out_width,
+                cfg.out_height, cfg.resize == "bilinear", cfg.near, far, cfg.noise_std, cfg.dropout_prob,
+                cfg.seed, self.frame_count, cfg.latency, fill, self.mask, self.reset_count],
+        outputs=[ring, image],
+      )
 
   def _refresh_body(self) -> None:
     self._render_raw(masked=False)

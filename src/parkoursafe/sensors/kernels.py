@@ -276,7 +276,7 @@ def depth_from_render(
 
 @wp.func
 def _sample_bilinear(raw: wp.array2d[float], w: int, width: int, x0c: int, y0c: int, cw: int, ch: int,
-                     sx: float, sy: float) -> float:
+                     sx: float, sy: float, hi: float) -> float:
   # torch.nn.functional.interpolate(mode="bilinear", align_corners=False) on the crop
   fx = wp.max(sx, 0.0)
   fy = wp.max(sy, 0.0)
@@ -290,8 +290,9 @@ def _sample_bilinear(raw: wp.array2d[float], w: int, width: int, x0c: int, y0c: 
   ly = fy - float(iy)
   r0 = (y0c + iy) * width + x0c
   r1 = (y0c + iy1) * width + x0c
-  a = raw[w, r0 + ix] * (1.0 - lx) + raw[w, r0 + ix1] * lx
-  b = raw[w, r1 + ix] * (1.0 - lx) + raw[w, r1 + ix1] * lx
+  # each sample clipped at `hi` first: the image of a render that reaches farther equals the nearer render's
+  a = wp.min(raw[w, r0 + ix], hi) * (1.0 - lx) + wp.min(raw[w, r0 + ix1], hi) * lx
+  b = wp.min(raw[w, r1 + ix], hi) * (1.0 - lx) + wp.min(raw[w, r1 + ix1], hi) * lx
   return a * (1.0 - ly) + b * ly
 
 
@@ -334,11 +335,11 @@ def depth_process(
   sx = (float(ox) + 0.5) * (float(crop_w) / float(out_w)) - 0.5
   sy = (float(oy) + 0.5) * (float(crop_h) / float(out_h)) - 0.5
   if bilinear:
-    v = _sample_bilinear(raw, w, width, crop_left, crop_top, crop_w, crop_h, sx, sy)
+    v = _sample_bilinear(raw, w, width, crop_left, crop_top, crop_w, crop_h, sx, sy, far)
   else:
     ix = wp.min(int(float(ox) * float(crop_w) / float(out_w)), crop_w - 1)
     iy = wp.min(int(float(oy) * float(crop_h) / float(out_h)), crop_h - 1)
-    v = raw[w, (crop_top + iy) * width + crop_left + ix]
+    v = wp.min(raw[w, (crop_top + iy) * width + crop_left + ix], far)
   count = frame_count[0]
   if noise_std > 0.0 or dropout > 0.0:
     salt = count
