@@ -243,21 +243,36 @@ def test_file_sha256_matches_hashlib_across_blocks(tmp_path):
 
 
 def test_time_limit_ignores_a_slow_first_iteration(tmp_path, monkeypatch):
-  """A first iteration that pays the compiles must not stop the run when the rest would fit."""
+  """A first iteration that pays the compiles must not stop the run when the rest would fit. The
+  runner's clock is a virtual one that only the updates advance (60 s for the first, 1 s for the
+  others), so a loaded machine cannot change the outcome."""
   import time as time_mod
 
+  from parkoursafe.rl import runner as runner_module
+
+  class VirtualClock:
+    t = 0.0
+
+    def monotonic(self):
+      return self.t
+
+    def __getattr__(self, name):  # everything else of the time module
+      return getattr(time_mod, name)
+
+  clock = VirtualClock()
   runner = make_runner()
   original = runner.alg.update
   calls = {"n": 0}
 
   def slow_first_update():
     calls["n"] += 1
-    if calls["n"] == 1:
-      time_mod.sleep(1.5)  # a 90-s budget with a 60-s compile, scaled down
+    clock.t += 60.0 if calls["n"] == 1 else 1.0
     return original()
 
   monkeypatch.setattr(runner.alg, "update", slow_first_update)
-  summary = runner.learn(100_000, max_minutes=2.5 / 60)  # 2.5 s: more than twice the first iteration
+  monkeypatch.setattr(runner_module, "time", clock)
+  summary = runner.learn(100_000, max_minutes=70.0 / 60)  # 70 s: the first iteration and ~10 more
   assert summary.stopped_by_time_limit
-  assert summary.iterations_done >= 3, "stopped as if every iteration took as long as the first"
-  assert summary.elapsed_s < 2.5 + 1.0
+  # judged by the first iteration (60 s) it would stop after it; by the typical one (1 s), at 70 s
+  assert summary.iterations_done == 11, summary
+  assert summary.elapsed_s == 70.0

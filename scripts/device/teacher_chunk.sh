@@ -3,13 +3,19 @@
 # teacher alone, and beside it Table I (+ baselines) with the shipped checkpoints at the GPU's episode
 # count, with videos. The evaluation ends first, so the first watch call already brings it back
 # (shipped.tgz). The teacher's newest checkpoint is split into /tmp/pipe/big (teacher_parts.sh fetches).
-# usage: TRAIN_MIN=.. [TEACHER_NAME=teacher_v2] [TEACHER_RESUME=1] [EVAL_S=..] bash scripts/device/teacher_chunk.sh
+# usage: TRAIN_MIN=.. [TEACHER_NAME=teacher_v2] [TEACHER_RESUME=1 | TEACHER_FROM=DIR] [EVAL_S=..] bash scripts/device/teacher_chunk.sh
 set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
 stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 stage start
 name=${TEACHER_NAME:-teacher_v2}
+# TEACHER_FROM=DIR (carried, e.g. .devrun/teacher_v3 with config.yaml and model_K.pt): the run folder to
+# resume on a fresh machine; copied once into the runs tree (implies TEACHER_RESUME)
+if [ -n "${TEACHER_FROM:-}" ]; then
+  mkdir -p "$RUNS/parkour_teacher" && cp -rn "$TEACHER_FROM" "$RUNS/parkour_teacher/$name" && TEACHER_RESUME=1
+  stage "resuming from $TEACHER_FROM: $(ls "$RUNS/parkour_teacher/$name" | tr '\n' ' ')"
+fi
 if [ "${EVAL_S:-480}" -gt 0 ]; then
   ( timeout "${EVAL_S:-480}" python scripts/evaluate.py --device "${DEVICE:-cuda}" --methods "${METHODS:-table1,baselines}" \
       ${EVAL_EXTRA:-} --out "$RUNS/results" > "$OUT/evaluate.log" 2>&1
