@@ -132,7 +132,6 @@ class PolicyCache:
       raise MethodUnavailable(str(got))
     return got[0]
 
-
   def _avoid_on_depth(self, avoid):
     """The avoid policy on Depth2Ray's rays (avoid_rays: depth2ray); the rays' source goes in its record."""
     from parkoursafe.rl.depth2ray import camera_view
