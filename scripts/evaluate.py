@@ -20,7 +20,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))  # run from a checkout without installing, too
 
-from parkoursafe.eval.config import EvalConfig, all_grid_cells, load_eval_config, load_suite, resolve  # noqa: E402
+from parkoursafe.eval.config import (AVOID_RAY_SOURCES, EvalConfig, all_grid_cells, load_eval_config, load_suite,  # noqa: E402
+                                     resolve)
 
 METHOD_SETS = {"table1": ("selector", "parkour_only", "avoid_only"), "baselines": ("oracle", "reach_avoid")}
 
@@ -37,7 +38,7 @@ def parse_args(argv=None):
   ap.add_argument("--device", default=None, help="cpu | cuda | cuda:N | auto (default: the config's)")
   ap.add_argument("--out", default="results", help="output folder")
   ap.add_argument("--no-videos", action="store_true", help="skip the rollout videos")
-  ap.add_argument("--avoid-rays", choices=("privileged", "depth2ray"), default=None,
+  ap.add_argument("--avoid-rays", choices=AVOID_RAY_SOURCES, default=None,
                   help="the avoid policy's rays: the privileged fan or Depth2Ray's from depth (default: the config's)")
   return ap.parse_args(argv)
 

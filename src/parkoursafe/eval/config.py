@@ -24,6 +24,8 @@ BASELINE_METHODS = ("oracle", "reach_avoid")
 GRID_MODELS = ("mlp", "lstm")
 GRID_HISTORIES = (50, 20, 10)
 GRID_INPUTS = ("depth_latent", "ray", "depth_image")
+# the rays the avoid policy acts on (EvalConfig.avoid_rays)
+AVOID_RAY_SOURCES = ("privileged", "depth2ray")
 
 
 def grid_cell_name(model: str, history: int, inputs: str) -> str:
@@ -86,7 +88,7 @@ class EvalConfig:
   skip_passed_waypoints: bool = True  # a detour that passes a waypoint's x still advances the target
   # the rays the avoid policy acts on (avoid-only, the selectors, oracle, reach-avoid): the privileged
   # ray fan, or Depth2Ray's from the depth camera (the paper's deployment; checkpoints.depth2ray)
-  avoid_rays: str = choice("privileged", ("privileged", "depth2ray"))
+  avoid_rays: str = choice("privileged", AVOID_RAY_SOURCES)
   videos: VideoConfig = dataclasses.field(default_factory=VideoConfig)
 
 

@@ -16,7 +16,7 @@ from typing import Protocol
 import torch
 from tensordict import TensorDict
 
-from parkoursafe.eval.config import CheckpointsConfig, resolve
+from parkoursafe.eval.config import AVOID_RAY_SOURCES, CheckpointsConfig, resolve
 from parkoursafe.rl.checkpoint import file_sha256
 
 PARKOUR, AVOID = 0, 1
@@ -91,11 +91,9 @@ def load_avoid_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
 
 def load_depth2ray_model(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
   path = checkpoint_file(ckpts.depth2ray, "Depth2Ray", "train one: scripts/train_parkour.py --phase depth2ray")
-  from parkoursafe.rl.depth2ray import camera_view, load_depth2ray
+  from parkoursafe.rl.depth2ray import load_depth2ray
 
   model = load_depth2ray(path).to(env.device).eval()
-  if env.depth_camera is not None:
-    camera_view(model.cfg, env.depth_camera.cfg, str(path))  # fails on a camera of another depth range
   return model, {"path": str(ckpts.depth2ray), **_file_record(path)}
 
 
@@ -111,8 +109,8 @@ class PolicyCache:
   remembers the reason when one cannot be loaded."""
 
   def __init__(self, ckpts: CheckpointsConfig, env, avoid_rays: str = "privileged"):
-    if avoid_rays not in ("privileged", "depth2ray"):
-      raise ValueError(f"avoid_rays must be privileged or depth2ray, got {avoid_rays!r}")
+    if avoid_rays not in AVOID_RAY_SOURCES:
+      raise ValueError(f"avoid_rays must be one of {AVOID_RAY_SOURCES}, got {avoid_rays!r}")
     self.ckpts, self.env, self.avoid_rays = ckpts, env, avoid_rays
     self._loaded: dict[str, tuple[object, dict] | MethodUnavailable] = {}
     self.records: dict[str, dict] = {}
@@ -166,7 +164,7 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   if name == "reach_avoid":  # its distance check reads the rays the avoid policy acts on
     rays = FeatureExtractor("ray")
     if policies.avoid_rays == "depth2ray":
-      rays = FeatureExtractor("depth_image", depth2ray=policies.get("depth2ray"), camera_cfg=env.depth_camera.cfg)
+      rays = FeatureExtractor("depth_image", depth2ray=policies.get("depth2ray"), camera=env.depth_camera)
     return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, rays, name=name)
   path = checkpoint_file(selector_checkpoint(name, ckpts), "selector predictor",
                          "train it: scripts/train_selector.py (one cell, or --grid for Table II)")
@@ -177,8 +175,7 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   if kind == "depth_latent" and not getattr(parkour, "is_student", False):
     raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
   depth2ray = policies.get("depth2ray") if kind == "depth_image" else None
-  camera = env.depth_camera.cfg if env.depth_camera is not None else None
-  features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera_cfg=camera)
+  features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera=env.depth_camera)
   policies.records[name] = {"path": str(path), **_file_record(path), "theta": theta}
   return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name)
 

@@ -339,9 +339,8 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
     from parkoursafe.rl.depth2ray import load_depth2ray
 
     depth2ray = load_depth2ray(cfg.depth2ray, map_location=env.device)
-  camera = env.depth_camera.cfg if env.depth_camera is not None else None
   extractors = {k: FeatureExtractor(k, parkour=parkour if k == "depth_latent" else None, depth2ray=depth2ray,
-                                    camera_cfg=camera) for k in cfg.inputs}
+                                    camera=env.depth_camera) for k in cfg.inputs}
   clock = RefreshClock(env, cfg.refresh_every)
   collector = SelectorCollector(env, parkour, extractors, clock, cfg.chunk_steps)
 

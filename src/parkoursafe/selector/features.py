@@ -23,7 +23,7 @@ class FeatureExtractor:
   """`__call__(obs) -> (N, dim)` for one input kind. `parkour` is needed for depth_latent (its
   depth_latent must exist: a teacher fallback raises), `depth2ray` for depth_image."""
 
-  def __init__(self, kind: str, parkour=None, depth2ray=None, camera_cfg=None):
+  def __init__(self, kind: str, parkour=None, depth2ray=None, camera=None):
     if kind not in INPUTS:
       raise ValueError(f"unknown selector input {kind!r}; use one of {list(INPUTS)}")
     if kind == "depth_latent" and parkour is None:
@@ -33,13 +33,13 @@ class FeatureExtractor:
     if kind == "depth_image" and getattr(getattr(depth2ray, "cfg", None), "frames", 1) != 1:
       raise ValueError("input depth_image takes a single-frame Depth2Ray (frames: 1): the window already holds history")
     self.kind, self.parkour, self.depth2ray = kind, parkour, depth2ray
-    # the observation group in the net's depth range: the image or the far view of `camera_cfg`
-    # (the env's DepthCameraConfig; without it, "depth")
+    # the observation group in the net's depth range: the image or the far view of `camera`
+    # (the env's DepthCamera; without one, "depth")
     self.depth_key = "depth"
-    if kind == "depth_image" and camera_cfg is not None:
+    if kind == "depth_image" and camera is not None:
       from parkoursafe.rl.depth2ray import camera_view
 
-      self.depth_key = camera_view(depth2ray.cfg, camera_cfg, "selector input depth_image")
+      self.depth_key = camera_view(depth2ray.cfg, camera.cfg, "selector input depth_image")
 
   @torch.no_grad()
   def __call__(self, obs: TensorDict) -> torch.Tensor:

@@ -130,9 +130,8 @@ class PolicySelector(SwitchingRuntime):
     from parkoursafe.selector.train import load_predictor
 
     predictor, theta, record = load_predictor(path, device=env.device)
-    camera = env.depth_camera.cfg if getattr(env, "depth_camera", None) is not None else None
     features = FeatureExtractor(record["input"], parkour=parkour if record["input"] == "depth_latent" else None,
-                                depth2ray=depth2ray, camera_cfg=camera)
+                                depth2ray=depth2ray, camera=getattr(env, "depth_camera", None))
     return cls(parkour, avoid, predictor, theta, features, RefreshClock(env), hysteresis,
                name or f"selector_{record['model']}_n{record['history']}_{record['input']}")
 
