@@ -68,6 +68,8 @@ class TrainParkourTeacherConfig:
   # rsl-rl 5.5.1 train cfg (num_steps_per_env, obs_groups, actor, critic, algorithm with roa_cfg, ...):
   # checked by rsl-rl, ROAActor/ROAPPO and ROARunner when the runner is built
   train: dict[str, Any] = dataclasses.field(default_factory=dict)
+  # --init-from EXPORT: PPO updates of the critic alone before the warm-started actor learns
+  warm_start_critic_iterations: int = bounded(50, 0, None)
 
 
 def check_action_bound(cfg: TrainParkourTeacherConfig, source) -> None:
@@ -99,7 +101,9 @@ def train_teacher(args) -> dict:
 
   env = ParkourEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
   runner = ROARunner(env, dict(cfg.train), log_dir=str(run_dir) if rank == 0 else None, device=str(env.device))
-  summary = resume_and_learn(runner, args, run_dir, args.iterations or cfg.iterations)
+  warm = warm_start(runner, args, run_dir, cfg.warm_start_critic_iterations) if args.init_from else None
+  summary = resume_and_learn(runner, args, run_dir, args.iterations or cfg.iterations,
+                             max_minutes=_minutes_left(args.max_minutes, warm))
   if rank != 0:
     return {"rank": rank, "iterations_done": summary.iterations_done}
   result = {
@@ -110,11 +114,42 @@ def train_teacher(args) -> dict:
     "env_steps": summary.iterations_done * env.num_envs * int(cfg.train.get("num_steps_per_env", 0)),
     "roa_lambda_next": runner.alg.regularization_coef,
   }
+  if warm is not None:
+    result["warm_start"] = warm
   (run_dir / "last_run.json").write_text(json.dumps(result, indent=2))
   print(json.dumps(result), flush=True)
   if args.eval_episodes:
     result["eval"] = evaluate(run_dir, cfg, device, args.eval_episodes)
   return result
+
+
+def warm_start(runner, args, run_dir: Path, critic_iterations: int) -> dict:
+  """--init-from: the actor of a teacher export (rl/teacher_export.py), then `critic_iterations` PPO
+  updates of the fresh critic alone. Returns what was loaded and how long it took (warm_start.json)."""
+  from parkoursafe.rl.teacher_export import critic_only, find_teacher_export, load_actor_from_export
+
+  if args.resume:
+    raise ValueError("--init-from starts a new run from a teacher export; --resume continues a run: pass one")
+  t0 = time.monotonic()
+  export, config = find_teacher_export(args.init_from)
+  load_actor_from_export(runner.alg.roa_actor, export)
+  if runner.is_distributed:
+    runner.alg.broadcast_parameters()
+  print(f"warm start: actor from {export}; {critic_iterations} critic-only iterations", flush=True)
+  if critic_iterations:
+    with critic_only(runner.alg):
+      runner.learn(critic_iterations, max_minutes=args.max_minutes)
+  info = {"export": str(export), "export_sha256": file_sha256(export), "config": str(config),
+          "critic_iterations": int(critic_iterations), "elapsed_s": round(time.monotonic() - t0, 1)}
+  if distributed_rank()[0] == 0:
+    (run_dir / "warm_start.json").write_text(json.dumps(info, indent=2))
+  return info
+
+
+def _minutes_left(max_minutes: float | None, warm: dict | None) -> float | None:
+  if max_minutes is None or warm is None:
+    return max_minutes
+  return max(0.0, max_minutes - warm["elapsed_s"] / 60.0)
 
 
 def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episodes: int) -> dict:
@@ -421,7 +456,10 @@ def main(argv=None) -> dict:
   add_common_args(ap, None, None)
   ap.add_argument("--eval-episodes", type=int, default=0, help="evaluate the exported policy on this many episodes")
   ap.add_argument("--eval-only", action="store_true", help="with --resume: only evaluate the run's exported policy")
-  ap.add_argument("--teacher", default=None, help="student: the teacher run folder or checkpoint (model_*.pt)")
+  ap.add_argument("--teacher", default=None, help="student: the teacher run folder, checkpoint (model_*.pt) or "
+                  "export (policy.pt with its config.yaml, e.g. assets/policies/parkour_teacher)")
+  ap.add_argument("--init-from", default=None, help="teacher: start a new run from this teacher export's actor "
+                  "(policy.pt with its config.yaml); the critic is fitted alone first")
   ap.add_argument("--avoid-policy", default=None, help="depth2ray: avoid policy TorchScript (policy.pt) for data/eval")
   args = ap.parse_args(argv)
   config, root = PHASE_DEFAULTS[args.phase]

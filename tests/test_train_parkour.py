@@ -105,3 +105,74 @@ def test_action_bound_must_match_the_env_clip(small_config, tmp_path):
   bad.write_text(yaml.safe_dump(cfg))
   with pytest.raises(ValueError, match=r"bad.yaml: train.actor.action_bound = 1.2 must equal env.parkour.clip_actions = 2.0"):
     run(mod, "--phase", "teacher", "--config", bad, "--device", "cpu", "--run-root", tmp_path, "--iterations", 1)
+
+
+def _fake_obs(run_dir: Path, n: int = 5) -> "TensorDict":
+  from tensordict import TensorDict
+
+  shapes = torch.load(run_dir / "model_1.pt", weights_only=True)["config"]["obs_shapes"]
+  g = torch.Generator().manual_seed(0)
+  return TensorDict({k: torch.randn(n, *s, generator=g) for k, s in shapes.items()}, batch_size=[n])
+
+
+def test_teacher_export_rebuilds_the_actor_and_warm_starts_a_run(small_config, tmp_path):
+  """The shipped export (policy.pt + config.yaml) stands in for the 42 MB checkpoint: the student's
+  teacher rebuilt from it acts exactly as the checkpoint's, and --init-from copies its actor into a new
+  run whose first updates (warm_start_critic_iterations) change the critic alone."""
+  from parkoursafe.rl.checkpoint import CheckpointError
+  from parkoursafe.rl.distill import load_teacher
+  from parkoursafe.rl.teacher_export import is_torchscript_file, load_actor_from_export
+
+  mod = load_script()
+  common = ["--phase", "teacher", "--device", "cpu", "--run-root", tmp_path]
+  src = Path(run(mod, *common, "--config", small_config, "--name", "src", "--iterations", 1)["run_dir"])
+  export = src / "exported" / "policy.pt"
+  assert is_torchscript_file(export) and not is_torchscript_file(src / "model_1.pt")
+  obs = _fake_obs(src)
+  from_ckpt, info_ckpt = load_teacher(src / "model_1.pt", obs, "cpu")
+  from_export, info_export = load_teacher(export, obs, "cpu")
+  assert info_export["sha256"] != info_ckpt["sha256"] and info_export["config"].endswith("config.yaml")
+  state_c, state_e = from_ckpt.state_dict(), from_export.state_dict()
+  for k in state_c:
+    if not k.startswith("distribution."):  # the export holds no action std
+      assert torch.equal(state_c[k], state_e[k]), k
+  for latent in ("history", "priv"):
+    assert torch.equal(from_ckpt.act_inference(obs, latent=latent), from_export.act_inference(obs, latent=latent))
+  jit = torch.jit.load(str(export))
+  assert torch.allclose(jit(torch.cat([obs[g] for g in from_export.obs_groups], 1)), from_export.act_inference(obs))
+  assert load_teacher(src / "exported", obs, "cpu")[1]["path"] == str(export)  # the folder holding it
+
+  # an actor of another architecture, or an export without its config, is refused by name
+  cfg = yaml.safe_load(Path(small_config).read_text())
+  wide = torch.load(src / "model_1.pt", weights_only=True)["config"]["train_cfg"]
+  from parkoursafe.rl.roa import ROAActor
+
+  other = ROAActor(obs, wide["obs_groups"], "actor", 12, hidden_dims=[16, 16], scan_encoder_dims=[16, 8])
+  before = {k: v.clone() for k, v in other.state_dict().items()}
+  with pytest.raises(CheckpointError, match=r"shape mismatches \['mlp.0.weight"):
+    load_actor_from_export(other, export)
+  assert all(torch.equal(before[k], v) for k, v in other.state_dict().items()), "a refused load changed the actor"
+  lone = tmp_path / "lone"
+  lone.mkdir()
+  (lone / "policy.pt").write_bytes(export.read_bytes())
+  with pytest.raises(FileNotFoundError, match="config.yaml"):
+    load_teacher(lone, obs, "cpu")
+
+  # --init-from: 2 critic-only iterations, then 1 normal one
+  cfg["warm_start_critic_iterations"] = 2
+  warm_cfg = tmp_path / "warm.yaml"
+  warm_cfg.write_text(yaml.safe_dump(cfg))
+  res = run(mod, *common, "--config", warm_cfg, "--name", "warm", "--init-from", src / "exported", "--iterations", 3)
+  assert res["warm_start"]["critic_iterations"] == 2 and res["total_iterations"] == 3
+  warm_dir = Path(res["run_dir"])
+  assert (warm_dir / "warm_start.json").exists()
+  a1, a2, a3 = (torch.load(warm_dir / f"model_{k}.pt", weights_only=True) for k in (1, 2, 3))
+  for k, v in state_e.items():
+    if not k.startswith(("distribution.", "history_encoder.")):  # ROA's adaptation step trains the latter
+      assert torch.equal(a2["actor_state_dict"][k], v), f"{k} moved during the critic-only updates"
+  assert not torch.equal(a1["critic_state_dict"]["mlp.0.weight"], a2["critic_state_dict"]["mlp.0.weight"])
+  assert not torch.equal(a2["actor_state_dict"]["mlp.0.weight"], a3["actor_state_dict"]["mlp.0.weight"])
+  lr = cfg["train"]["algorithm"]["learning_rate"]
+  assert a2["optimizer_state_dict"]["param_groups"][0]["lr"] == lr, "the adaptive schedule ran while held"
+  with pytest.raises(ValueError, match="--init-from"):
+    run(mod, *common, "--config", warm_cfg, "--resume", warm_dir, "--init-from", export, "--iterations", 4)

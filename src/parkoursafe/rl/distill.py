@@ -60,18 +60,24 @@ class DistillConfig:
 
 
 def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module, dict]:
-  """The ROA actor of a teacher checkpoint (model_*.pt or a run folder: its latest), rebuilt from the
-  checkpoint's own train config, frozen. Returns (actor, info with path and sha256)."""
+  """The ROA actor of a teacher checkpoint (model_*.pt, or a run folder: its latest) or of a teacher
+  export (policy.pt with its config.yaml, e.g. the shipped assets/policies/parkour_teacher; see
+  rl/teacher_export.py), frozen. Returns (actor, info with path and sha256)."""
   from parkoursafe.rl import find_latest_checkpoint
   from parkoursafe.rl.parkour_runner import load_roa_checkpoint
   from parkoursafe.rl.roa import ROAActor
+  from parkoursafe.rl.teacher_export import is_torchscript_file, teacher_actor_from_export
 
   p = Path(path)
   if p.is_dir():
     found = find_latest_checkpoint(p)
     if found is None:
-      raise FileNotFoundError(f"--teacher {p}: no model_*.pt teacher checkpoint in this folder")
+      if (p / "policy.pt").is_file() or (p / "exported" / "policy.pt").is_file():
+        return teacher_actor_from_export(p, obs, device)
+      raise FileNotFoundError(f"--teacher {p}: no model_*.pt teacher checkpoint or policy.pt export in this folder")
     p = found
+  elif p.is_file() and is_torchscript_file(p):
+    return teacher_actor_from_export(p, obs, device)
   data = load_roa_checkpoint(p, map_location=device)
   train_cfg = data["config"]["train_cfg"]
   actor_cfg = {k: v for k, v in dict(train_cfg["actor"]).items() if k != "class_name"}

@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# A lease's whole job from the shipped policies alone: nothing but the tree is carried (no 42 MB teacher
+# checkpoint). Detached like teacher_chunk.sh, followed with watch.sh. Side by side on one GPU:
+#   - the teacher, warm-started from assets/policies/parkour_teacher (--init-from), TEACHER_MIN, then its eval;
+#   - the depth student, distilled from that same shipped teacher, STUDENT_MIN, then student vs teacher;
+#   - Depth2Ray (data from the shipped avoid policy), D2R_MIN, then its ray error and avoid-from-depth eval;
+# and once the student is done: the selector dataset and Table II grid with it (SEL_MIN), then Table I
+# (privileged rays, and Depth2Ray rays) and Table II at GRID_EPISODES, each bounded by EVAL_S.
+# usage: TEACHER_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. bash scripts/device/from_shipped.sh
+set -u
+export OUT=/tmp/pipe/out
+source scripts/device/env.sh
+stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
+dev=${DEVICE:-cuda}
+teacher=assets/policies/parkour_teacher
+stage start
+python scripts/train_parkour.py --phase teacher --init-from "$teacher" --device "$dev" --max-minutes "${TEACHER_MIN:-15}" \
+  --eval-episodes "${TEACHER_EVAL:-600}" --run-root "$RUNS/parkour_teacher" --name teacher_v4 > "$OUT/teacher.log" 2>&1 &
+pt=$!
+python scripts/train_parkour.py --phase depth2ray --avoid-policy assets/policies/avoid/policy.pt --device "$dev" \
+  --max-minutes "${D2R_MIN:-5}" --eval-episodes "${D2R_EVAL:-1024}" --run-root "$RUNS/depth2ray" --name d2r_gpu \
+  > "$OUT/d2r.log" 2>&1 &
+pd=$!
+python scripts/train_parkour.py --phase student --teacher "$teacher" --device "$dev" --num-envs "${STUDENT_ENVS:-4096}" \
+  --iterations 100000 --max-minutes "${STUDENT_MIN:-7}" --eval-episodes "${STUDENT_EVAL:-1024}" \
+  --run-root "$RUNS/parkour_student" --name student_v2 > "$OUT/student.log" 2>&1
+stage "student done (rc $?)"
+student=$RUNS/parkour_student/student_v2
+python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
+  "$(ls -1v "$student"/model_*.pt | tail -1)" assets/policies/parkour_student/student.pt && cp "$student"/eval.* assets/policies/parkour_student/
+python scripts/train_selector.py --collect --grid --parkour-policy "$student" --device "$dev" --max-minutes "${SEL_MIN:-4}" \
+  --run-root "$RUNS/selector" --name grid_v2 > "$OUT/selector.log" 2>&1
+stage "selector done (rc $?)"
+for c in "$RUNS"/selector/grid_v2/cells/*/; do
+  n=$(basename "$c"); [ -f "$c/predictor.pt" ] && mkdir -p "assets/policies/selector/$n" && cp "$c/predictor.pt" "assets/policies/selector/$n/"
+done
+cp "$RUNS"/selector/grid_v2/*.md assets/policies/selector/ 2>/dev/null
+tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/selector
+# Table I with each ray source and Table II side by side, each bounded so the outputs are tarred in time
+( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table1,baselines --out "$RUNS/results" \
+    > "$OUT/evaluate.log" 2>&1; stage "table I done (rc $?)" ) &
+e1=$!
+( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table1,baselines --avoid-rays depth2ray \
+    --no-videos --out "$RUNS/results_d2r" > "$OUT/evaluate_d2r.log" 2>&1; stage "table I depth2ray done (rc $?)" ) &
+e2=$!
+( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table2 --suite paper_tracks \
+    --episodes "${GRID_EPISODES:-1024}" --no-videos --out "$RUNS/results_grid" > "$OUT/evaluate_grid.log" 2>&1
+  stage "table II done (rc $?)" ) &
+e3=$!
+wait $e1 $e2 $e3
+tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/selector -C "$RUNS" results results_d2r results_grid
+stage "evaluations tarred"
+wait $pd; stage "depth2ray done (rc $?)"
+wait $pt; stage "teacher done (rc $?)"
+split_latest_checkpoint "$RUNS/parkour_teacher/teacher_v4" teacher_v4
+stage "teacher checkpoint split: $(ls /tmp/pipe/big | tr '\n' ' ')"
+touch "$OUT/DONE"

@@ -1,0 +1,144 @@
+"""The parkour teacher from its deployable export: the shipped ``policy.pt`` (TorchScript, the history-latent
+actor of ``ROAActor.as_jit``) beside the run's ``config.yaml``.
+
+A full training checkpoint (``model_K.pt``, 42 MB with the critic and both optimizers) is too big to ship,
+so the repository keeps only the export. That is enough for two things:
+
+- distilling the depth student (``--phase student --teacher assets/policies/parkour_teacher``): the
+  labels need the actor alone, rebuilt here as a frozen :class:`ROAActor`;
+- warm-starting a new teacher run (``--phase teacher --init-from ...``): the actor's weights are copied in,
+  the critic starts fresh, and :func:`critic_only` lets the first PPO updates fit the critic alone, so the
+  advantages of a random critic cannot undo the actor.
+
+The export has no action std (its output is the mean): a warm-started run takes the config's ``init_std``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import zipfile
+from pathlib import Path
+
+import torch
+
+from parkoursafe.rl.checkpoint import CheckpointError, file_sha256
+
+EXPORT_NAME = "policy.pt"
+
+
+def is_torchscript_file(path: str | os.PathLike) -> bool:
+  """TorchScript archives hold ``constants.pkl`` and ``code/``; a ``torch.save`` zip holds neither."""
+  try:
+    with zipfile.ZipFile(path) as z:
+      return any(n.endswith("/constants.pkl") for n in z.namelist())
+  except (zipfile.BadZipFile, OSError):
+    return False
+
+
+def find_teacher_export(path: str | os.PathLike) -> tuple[Path, Path]:
+  """(export, config) for a teacher export file or a folder holding one (``policy.pt`` or
+  ``exported/policy.pt``); the config is the ``config.yaml`` beside the export or one folder up (a run
+  folder's layout). Raises FileNotFoundError naming what is missing."""
+  p = Path(path)
+  if p.is_dir():
+    found = [c for c in (p / EXPORT_NAME, p / "exported" / EXPORT_NAME) if c.is_file()]
+    if not found:
+      raise FileNotFoundError(f"{p}: no teacher export ({EXPORT_NAME} or exported/{EXPORT_NAME}) in this folder")
+    p = found[0]
+  elif not p.is_file():
+    raise FileNotFoundError(f"no teacher export at {p}")
+  configs = [c for c in (p.parent / "config.yaml", p.parent.parent / "config.yaml") if c.is_file()]
+  if not configs:
+    raise FileNotFoundError(f"teacher export {p}: its training config.yaml is neither beside it nor one folder up "
+                            "(it gives the actor's architecture)")
+  return p, configs[0]
+
+
+def _export_offsets(module) -> dict[str, tuple[int, int]]:
+  return {role: (int(getattr(module, f"{role}_lo")), int(getattr(module, f"{role}_hi")))
+          for role in ("prop", "scan", "priv", "hist")}
+
+
+def _actor_offsets(actor) -> dict[str, tuple[int, int]]:
+  offsets, i = {}, 0
+  for g in actor.obs_groups:
+    offsets[g] = (i, i + actor.group_dims[g])
+    i += actor.group_dims[g]
+  r = actor.roles
+  return {"prop": offsets[r["proprio"]], "scan": offsets[r["scan"]], "priv": offsets[r["priv"]],
+          "hist": offsets[r["history"]]}
+
+
+def load_actor_from_export(actor, export_path: str | os.PathLike) -> None:
+  """Copies the export's weights into `actor` (a ROAActor). Everything but the action distribution must
+  be in the export with the same shape, and the export must read its input in the actor's layout;
+  else CheckpointError, with the actor unchanged."""
+  try:
+    module = torch.jit.load(str(export_path), map_location="cpu")
+  except Exception as e:
+    raise CheckpointError(f"{export_path} is not a TorchScript teacher export [{type(e).__name__}]") from e
+  state = {k: v for k, v in module.state_dict().items() if k != "extra_idx"}
+  own = actor.state_dict()
+  missing = [k for k in own if k not in state and not k.startswith("distribution.")]
+  unexpected = [k for k in state if k not in own]
+  shapes = [f"{k}: {tuple(state[k].shape)} vs {tuple(own[k].shape)}" for k in state
+            if k in own and state[k].shape != own[k].shape]
+  problems = []
+  if missing or unexpected or shapes:
+    problems.append(f"missing {missing[:6]}, unexpected {unexpected[:6]}, shape mismatches {shapes[:6]}")
+  try:
+    if _export_offsets(module) != _actor_offsets(actor):
+      problems.append(f"input layout {_export_offsets(module)} vs this env's {_actor_offsets(actor)}")
+  except AttributeError as e:
+    problems.append(f"not a ROAActor export ({e})")
+  if problems:
+    raise CheckpointError(f"teacher export {export_path} does not fit this actor: " + "; ".join(problems))
+  with torch.no_grad():
+    for k, v in state.items():
+      own[k].copy_(v.to(own[k].device))
+
+
+def teacher_actor_from_export(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module, dict]:
+  """The frozen ROAActor of a teacher export (see :func:`find_teacher_export`), rebuilt from its
+  config's ``train.actor`` and ``train.obs_groups``. Returns (actor, info with path, sha256 and iter)."""
+  from parkoursafe.config import read_merged_yaml
+  from parkoursafe.rl.roa import ROAActor
+
+  export, config = find_teacher_export(path)
+  train_cfg = read_merged_yaml(config)[0].get("train") or {}
+  if "actor" not in train_cfg or "obs_groups" not in train_cfg:
+    raise CheckpointError(f"{config}: train.actor and train.obs_groups are needed to rebuild the teacher")
+  actor_cfg = {k: v for k, v in dict(train_cfg["actor"]).items() if k != "class_name"}
+  try:
+    actor = ROAActor(obs, train_cfg["obs_groups"], "actor", 12, **actor_cfg)
+  except Exception as e:
+    raise CheckpointError(f"teacher export {export} ({config}) does not fit this env's observations "
+                          f"({type(e).__name__}: {str(e)[:300]})") from e
+  load_actor_from_export(actor, export)
+  actor = actor.to(device).eval()
+  for q in actor.parameters():
+    q.requires_grad_(False)
+  return actor, {"path": str(export), "sha256": file_sha256(export), "iter": None, "config": str(config)}
+
+
+@contextlib.contextmanager
+def critic_only(alg):
+  """PPO's updates inside change the critic alone: the actor's parameters (all but the history encoder,
+  which only ROA's adaptation step trains) are frozen, and the adaptive learning-rate schedule is held,
+  since a frozen actor's KL of zero would push the rate to its maximum. Everything is restored after."""
+  actor = alg.roa_actor
+  hist = {id(p) for p in actor.history_encoder.parameters()}
+  frozen = [p for p in actor.parameters() if id(p) not in hist and p.requires_grad]
+  schedule, lr = alg.schedule, alg.learning_rate
+  for p in frozen:
+    p.requires_grad_(False)
+  alg.schedule = "fixed"
+  try:
+    yield
+  finally:
+    for p in frozen:
+      p.requires_grad_(True)
+    alg.schedule, alg.learning_rate = schedule, lr
+    for group in alg.optimizer.param_groups:
+      group["lr"] = lr
