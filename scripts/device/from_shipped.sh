@@ -5,7 +5,7 @@
 #   - the depth student, distilled from that same shipped teacher, STUDENT_MIN, then student vs teacher;
 #   - Depth2Ray (data from the shipped avoid policy), D2R_MIN, then its ray error and avoid-from-depth eval;
 # and once the student is done: the selector dataset and Table II grid with it (SEL_MIN), then Table I
-# (privileged rays, and Depth2Ray rays) and Table II at GRID_EPISODES, each bounded by EVAL_S.
+# (privileged rays; with D2R_TABLE=1 also on Depth2Ray's rays) and Table II at GRID_EPISODES, each bounded by EVAL_S.
 # usage: TEACHER_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. bash scripts/device/from_shipped.sh
 set -u
 export OUT=/tmp/pipe/out
@@ -28,8 +28,8 @@ stage "student done (rc $?)"
 student=$RUNS/parkour_student/student_v2
 python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
   "$(ls -1v "$student"/model_*.pt | tail -1)" assets/policies/parkour_student/student.pt && cp "$student"/eval.* assets/policies/parkour_student/
-python scripts/train_selector.py --collect --grid --parkour-policy "$student" --device "$dev" --max-minutes "${SEL_MIN:-4}" \
-  --run-root "$RUNS/selector" --name grid_v2 > "$OUT/selector.log" 2>&1
+python scripts/train_selector.py --collect --grid --parkour-policy "$student" --depth2ray assets/policies/depth2ray/depth2ray.pt \
+  --device "$dev" --max-minutes "${SEL_MIN:-4}" ${SEL_EXTRA:---num-envs 2048 --steps 500} --run-root "$RUNS/selector" --name grid_v2 > "$OUT/selector.log" 2>&1
 stage "selector done (rc $?)"
 for c in "$RUNS"/selector/grid_v2/cells/*/; do
   n=$(basename "$c"); [ -f "$c/predictor.pt" ] && mkdir -p "assets/policies/selector/$n" && cp "$c/predictor.pt" "assets/policies/selector/$n/"
@@ -40,15 +40,18 @@ tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/selec
 ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table1,baselines --out "$RUNS/results" \
     > "$OUT/evaluate.log" 2>&1; stage "table I done (rc $?)" ) &
 e1=$!
-( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table1,baselines --avoid-rays depth2ray \
-    --no-videos --out "$RUNS/results_d2r" > "$OUT/evaluate_d2r.log" 2>&1; stage "table I depth2ray done (rc $?)" ) &
-e2=$!
+e2=
+if [ -n "${D2R_TABLE:-}" ]; then
+  ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table1,baselines --avoid-rays depth2ray \
+      --no-videos --out "$RUNS/results_d2r" > "$OUT/evaluate_d2r.log" 2>&1; stage "table I depth2ray done (rc $?)" ) &
+  e2=$!
+fi
 ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table2 --suite paper_tracks \
     --episodes "${GRID_EPISODES:-1024}" --no-videos --out "$RUNS/results_grid" > "$OUT/evaluate_grid.log" 2>&1
   stage "table II done (rc $?)" ) &
 e3=$!
-wait $e1 $e2 $e3
-tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/selector -C "$RUNS" results results_d2r results_grid
+wait $e1 $e3 $e2
+tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/selector -C "$RUNS" $(cd "$RUNS" && ls -d results results_d2r results_grid 2>/dev/null)
 stage "evaluations tarred"
 wait $pd; stage "depth2ray done (rc $?)"
 wait $pt; stage "teacher done (rc $?)"
