@@ -6,7 +6,7 @@
 #   - Depth2Ray (data from the shipped avoid policy), D2R_MIN, then its ray error and avoid-from-depth eval;
 # and once the student is done: the selector dataset and Table II grid with it (SEL_MIN), then Table I
 # (privileged rays; with D2R_TABLE=1 also on Depth2Ray's rays) and Table II at GRID_EPISODES, each bounded by EVAL_S.
-# usage: TEACHER_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. bash scripts/device/from_shipped.sh
+# usage: TEACHER_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. [CHAIN=0] bash scripts/device/from_shipped.sh
 set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
@@ -26,6 +26,7 @@ python scripts/train_parkour.py --phase student --teacher "$teacher" --device "$
   --run-root "$RUNS/parkour_student" --name student_v2 > "$OUT/student.log" 2>&1
 stage "student done (rc $?)"
 student=$RUNS/parkour_student/student_v2
+if [ "${CHAIN:-1}" = 1 ]; then  # CHAIN=0: a short lease stops after the trainings and their evaluations
 python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
   "$(ls -1v "$student"/model_*.pt | tail -1)" assets/policies/parkour_student/student.pt && cp "$student"/eval.* assets/policies/parkour_student/
 python scripts/train_selector.py --collect --grid --parkour-policy "$student" --depth2ray assets/policies/depth2ray/depth2ray.pt \
@@ -53,6 +54,7 @@ e3=$!
 wait $e1 $e3 $e2
 tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/selector -C "$RUNS" $(cd "$RUNS" && ls -d results results_d2r results_grid 2>/dev/null)
 stage "evaluations tarred"
+fi
 wait $pd; stage "depth2ray done (rc $?)"
 wait $pt; stage "teacher done (rc $?)"
 split_latest_checkpoint "$RUNS/parkour_teacher/teacher_v4" teacher_v4
