@@ -26,9 +26,11 @@ python scripts/train_parkour.py --phase student --teacher "$teacher" --device "$
   --run-root "$RUNS/parkour_student" --name student_v2 > "$OUT/student.log" 2>&1
 stage "student done (rc $?)"
 student=$RUNS/parkour_student/student_v2
-if [ "${CHAIN:-1}" = 1 ]; then  # CHAIN=0: a short lease stops after the trainings and their evaluations
+# the deployable student (weights and config, as shipped) beside the run, so watch.sh's light tarball has it
 python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
-  "$(ls -1v "$student"/model_*.pt | tail -1)" assets/policies/parkour_student/student.pt && cp "$student"/eval.* assets/policies/parkour_student/
+  "$(ls -1v "$student"/model_*.pt | tail -1)" "$student/student.pt"
+if [ "${CHAIN:-1}" = 1 ]; then  # CHAIN=0: a short lease stops after the trainings and their evaluations
+cp "$student/student.pt" "$student"/eval.* assets/policies/parkour_student/
 python scripts/train_selector.py --collect --grid --parkour-policy "$student" --depth2ray assets/policies/depth2ray/depth2ray.pt \
   --device "$dev" --max-minutes "${SEL_MIN:-4}" ${SEL_EXTRA:---num-envs 2048 --steps 500} --run-root "$RUNS/selector" --name grid_v2 > "$OUT/selector.log" 2>&1
 stage "selector done (rc $?)"
