@@ -11,7 +11,7 @@ while [ $SECONDS -lt $end ] && [ ! -e $P/DONE ]; do
 done
 cat $P/stages.txt 2>/dev/null
 tar czf "$OUT/pipe_out.tgz" --exclude="*.tgz" -C /tmp/pipe out 2>/dev/null
-tar czf "$OUT/runs_light.tgz" --exclude="model_*.pt" --exclude="dataset*" --exclude="*.npz" --exclude="shard*" -C / tmp/runs 2>/dev/null
+tar czf "$OUT/runs_light.tgz" --exclude="model_*.pt" --exclude="*/exported/student.pt" --exclude="dataset*" --exclude="*.npz" --exclude="shard*" -C / tmp/runs 2>/dev/null
 for d in $R/avoid/*/ $R/parkour_teacher/*/ $R/parkour_student/*/; do
   c=$(ls -1v "$d"model_*.pt 2>/dev/null | tail -1)
   [ -n "$c" ] && [ $(stat -c %s "$c") -lt 16000000 ] && cp "$c" "$OUT/$(basename "$d")_$(basename "$c")"
