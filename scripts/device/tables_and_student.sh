@@ -17,6 +17,7 @@ e1=$!
 ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table1,baselines --avoid-rays depth2ray \
     --no-videos --out "$RUNS/results_d2r" > "$OUT/evaluate_d2r.log" 2>&1; stage "table I depth2ray done (rc $?)" ) &
 e2=$!
+if [ "${STUDENT_MIN:-6}" != 0 ]; then  # STUDENT_MIN=0: the tables alone
 python scripts/train_parkour.py --phase student --teacher assets/policies/parkour_teacher --device "$dev" \
   --num-envs "${STUDENT_ENVS:-4096}" --iterations 100000 --max-minutes "${STUDENT_MIN:-6}" \
   --eval-episodes "${STUDENT_EVAL:-512}" --run-root "$RUNS/parkour_student" --name student_v2 > "$OUT/student.log" 2>&1
@@ -24,6 +25,7 @@ stage "student done (rc $?)"
 student=$RUNS/parkour_student/student_v2
 python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
   "$(ls -1v "$student"/model_*.pt | tail -1)" "$student/student.pt"
+fi
 wait $e1 $e2
 tar czf "$OUT/shipped.tgz" -C "$RUNS" $(cd "$RUNS" && ls -d results results_d2r 2>/dev/null)
 stage "all done"
