@@ -72,7 +72,7 @@ def _main(argv=None) -> dict:
   env = AvoidEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
   runner = PPOLagrangianRunner(env, dict(cfg.train), log_dir=str(run_dir) if rank == 0 else None,
                                device=str(env.device))
-  summary = resume_and_learn(runner, args, run_dir, args.iterations or cfg.iterations)
+  summary = resume_and_learn(runner, args, run_dir, args.iterations or cfg.iterations, args.max_minutes)
   if rank != 0:
     return {"rank": rank, "iterations_done": summary.iterations_done}
   result = {"world_size": world,

@@ -107,7 +107,7 @@ def test_action_bound_must_match_the_env_clip(small_config, tmp_path):
     run(mod, "--phase", "teacher", "--config", bad, "--device", "cpu", "--run-root", tmp_path, "--iterations", 1)
 
 
-def _fake_obs(run_dir: Path, n: int = 5) -> "TensorDict":
+def _fake_obs(run_dir: Path, n: int = 5):
   from tensordict import TensorDict
 
   shapes = torch.load(run_dir / "model_1.pt", weights_only=True)["config"]["obs_shapes"]

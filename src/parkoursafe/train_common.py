@@ -83,12 +83,9 @@ def override_num_envs(cfg, num_envs: int | None):
   return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, num_envs=num_envs))
 
 
-_ARGS = object()
-
-
-def resume_and_learn(runner, args, run_dir: Path, total_iterations: int, max_minutes=_ARGS):
+def resume_and_learn(runner, args, run_dir: Path, total_iterations: int, max_minutes: float | None):
   """Loads the latest checkpoint of a resumed run, then trains up to `total_iterations` in all,
-  within `max_minutes` (default: --max-minutes). Returns the runner's LearnSummary."""
+  within `max_minutes` (None: no limit). Returns the runner's LearnSummary."""
   from parkoursafe.rl import find_latest_checkpoint
 
   if args.resume:
@@ -98,4 +95,4 @@ def resume_and_learn(runner, args, run_dir: Path, total_iterations: int, max_min
     runner.load(str(ckpt))
     print(f"resumed from {ckpt} (iteration {runner.current_learning_iteration})", flush=True)
   remaining = max(0, total_iterations - runner.current_learning_iteration)
-  return runner.learn(remaining, max_minutes=args.max_minutes if max_minutes is _ARGS else max_minutes)
+  return runner.learn(remaining, max_minutes=max_minutes)

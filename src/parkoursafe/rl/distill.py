@@ -65,32 +65,43 @@ def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module,
   rl/teacher_export.py), frozen. Returns (actor, info with path and sha256)."""
   from parkoursafe.rl import find_latest_checkpoint
   from parkoursafe.rl.parkour_runner import load_roa_checkpoint
-  from parkoursafe.rl.roa import ROAActor
-  from parkoursafe.rl.teacher_export import is_torchscript_file, teacher_actor_from_export
+  from parkoursafe.rl.teacher_export import (export_in_folder, export_train_cfg, find_teacher_export,
+                                             is_torchscript_file, load_actor_from_export)
 
   p = Path(path)
   if p.is_dir():
     found = find_latest_checkpoint(p)
-    if found is None:
-      if (p / "policy.pt").is_file() or (p / "exported" / "policy.pt").is_file():
-        return teacher_actor_from_export(p, obs, device)
+    if found is None and export_in_folder(p) is None:
       raise FileNotFoundError(f"--teacher {p}: no model_*.pt teacher checkpoint or policy.pt export in this folder")
-    p = found
-  elif p.is_file() and is_torchscript_file(p):
-    return teacher_actor_from_export(p, obs, device)
+    p = found or p
+  if p.is_dir() or is_torchscript_file(p):
+    export, config = find_teacher_export(p)
+    actor = _frozen_teacher(export_train_cfg(config), obs, device, lambda a: load_actor_from_export(a, export),
+                            f"teacher export {export} ({config})")
+    return actor, {"path": str(export), "sha256": file_sha256(export), "iter": None, "config": str(config)}
   data = load_roa_checkpoint(p, map_location=device)
-  train_cfg = data["config"]["train_cfg"]
+  actor = _frozen_teacher(data["config"]["train_cfg"], obs, device,
+                          lambda a: a.load_state_dict(data["actor_state_dict"]), f"teacher checkpoint {p}")
+  return actor, {"path": str(p), "sha256": file_sha256(p), "iter": int(data["iter"])}
+
+
+def _frozen_teacher(train_cfg: dict, obs, device, load_weights, source: str) -> torch.nn.Module:
+  """ROAActor from a train config (``actor``, ``obs_groups``), its weights set by `load_weights`, frozen."""
+  from parkoursafe.rl.roa import ROAActor
+
   actor_cfg = {k: v for k, v in dict(train_cfg["actor"]).items() if k != "class_name"}
   try:
     actor = ROAActor(obs, train_cfg["obs_groups"], "actor", 12, **actor_cfg)
-    actor.load_state_dict(data["actor_state_dict"])
+    load_weights(actor)
+  except CheckpointError:
+    raise
   except Exception as e:
-    raise CheckpointError(f"teacher checkpoint {p} does not fit this env's observations ({type(e).__name__}: "
+    raise CheckpointError(f"{source} does not fit this env's observations ({type(e).__name__}: "
                           f"{str(e)[:500]})") from e
   actor = actor.to(device).eval()
   for q in actor.parameters():
     q.requires_grad_(False)
-  return actor, {"path": str(p), "sha256": file_sha256(p), "iter": int(data["iter"])}
+  return actor
 
 
 class DistillRunner:

@@ -357,6 +357,14 @@ class ROAActor(nn.Module):
   def get_kl_divergence(self, old_params, new_params) -> torch.Tensor:
     return self.distribution.kl_divergence(old_params, new_params)
 
+  def flat_input_offsets(self) -> dict[str, tuple[int, int]]:
+    """[lo, hi) of each group in the flat input of the exports (groups concatenated in obs_groups order)."""
+    offsets, i = {}, 0
+    for g in self.obs_groups:
+      offsets[g] = (i, i + self.group_dims[g])
+      i += self.group_dims[g]
+    return offsets
+
   def as_jit(self, latent: str = "history") -> nn.Module:
     """TorchScript-able deterministic policy on the flat input (groups in obs_groups order)."""
     return _ExportedROAActor(self, latent)
@@ -372,11 +380,8 @@ class _ExportedROAActor(nn.Module):
     super().__init__()
     if latent not in ("history", "priv"):
       raise ValueError(f"latent must be 'history' or 'priv', got {latent!r}")
-    offsets, i = {}, 0
-    for g in actor.obs_groups:
-      offsets[g] = (i, i + actor.group_dims[g])
-      i += actor.group_dims[g]
-    self.input_size = i
+    offsets = actor.flat_input_offsets()
+    self.input_size = sum(actor.group_dims[g] for g in actor.obs_groups)
     r = actor.roles
     self.prop_lo, self.prop_hi = offsets[r["proprio"]]
     self.scan_lo, self.scan_hi = offsets[r["scan"]]

@@ -5,7 +5,7 @@ A full training checkpoint (``model_K.pt``, 42 MB with the critic and both optim
 so the repository keeps only the export. That is enough for two things:
 
 - distilling the depth student (``--phase student --teacher assets/policies/parkour_teacher``): the
-  labels need the actor alone, rebuilt here as a frozen :class:`ROAActor`;
+  labels need the actor alone, rebuilt as a frozen :class:`ROAActor` (``rl.distill.load_teacher``);
 - warm-starting a new teacher run (``--phase teacher --init-from ...``): the actor's weights are copied in,
   the critic starts fresh, and :func:`critic_only` lets the first PPO updates fit the critic alone, so the
   advantages of a random critic cannot undo the actor.
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from parkoursafe.rl.checkpoint import CheckpointError, file_sha256
+from parkoursafe.rl.checkpoint import CheckpointError
 
 EXPORT_NAME = "policy.pt"
 
@@ -36,16 +36,21 @@ def is_torchscript_file(path: str | os.PathLike) -> bool:
     return False
 
 
+def export_in_folder(folder: Path) -> Path | None:
+  """The teacher export a folder holds: ``policy.pt`` (a shipped policy) or ``exported/policy.pt`` (a run)."""
+  return next((c for c in (folder / EXPORT_NAME, folder / "exported" / EXPORT_NAME) if c.is_file()), None)
+
+
 def find_teacher_export(path: str | os.PathLike) -> tuple[Path, Path]:
-  """(export, config) for a teacher export file or a folder holding one (``policy.pt`` or
-  ``exported/policy.pt``); the config is the ``config.yaml`` beside the export or one folder up (a run
-  folder's layout). Raises FileNotFoundError naming what is missing."""
+  """(export, config) for a teacher export file or a folder holding one (:func:`export_in_folder`); the
+  config is the ``config.yaml`` beside the export or one folder up (a run folder's layout). Raises
+  FileNotFoundError naming what is missing."""
   p = Path(path)
   if p.is_dir():
-    found = [c for c in (p / EXPORT_NAME, p / "exported" / EXPORT_NAME) if c.is_file()]
-    if not found:
+    found = export_in_folder(p)
+    if found is None:
       raise FileNotFoundError(f"{p}: no teacher export ({EXPORT_NAME} or exported/{EXPORT_NAME}) in this folder")
-    p = found[0]
+    p = found
   elif not p.is_file():
     raise FileNotFoundError(f"no teacher export at {p}")
   configs = [c for c in (p.parent / "config.yaml", p.parent.parent / "config.yaml") if c.is_file()]
@@ -61,11 +66,7 @@ def _export_offsets(module) -> dict[str, tuple[int, int]]:
 
 
 def _actor_offsets(actor) -> dict[str, tuple[int, int]]:
-  offsets, i = {}, 0
-  for g in actor.obs_groups:
-    offsets[g] = (i, i + actor.group_dims[g])
-    i += actor.group_dims[g]
-  r = actor.roles
+  offsets, r = actor.flat_input_offsets(), actor.roles
   return {"prop": offsets[r["proprio"]], "scan": offsets[r["scan"]], "priv": offsets[r["priv"]],
           "hist": offsets[r["history"]]}
 
@@ -99,27 +100,14 @@ def load_actor_from_export(actor, export_path: str | os.PathLike) -> None:
       own[k].copy_(v.to(own[k].device))
 
 
-def teacher_actor_from_export(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module, dict]:
-  """The frozen ROAActor of a teacher export (see :func:`find_teacher_export`), rebuilt from its
-  config's ``train.actor`` and ``train.obs_groups``. Returns (actor, info with path, sha256 and iter)."""
+def export_train_cfg(config: Path) -> dict:
+  """The ``train`` block of an export's config.yaml, which gives the actor's architecture."""
   from parkoursafe.config import read_merged_yaml
-  from parkoursafe.rl.roa import ROAActor
 
-  export, config = find_teacher_export(path)
   train_cfg = read_merged_yaml(config)[0].get("train") or {}
   if "actor" not in train_cfg or "obs_groups" not in train_cfg:
     raise CheckpointError(f"{config}: train.actor and train.obs_groups are needed to rebuild the teacher")
-  actor_cfg = {k: v for k, v in dict(train_cfg["actor"]).items() if k != "class_name"}
-  try:
-    actor = ROAActor(obs, train_cfg["obs_groups"], "actor", 12, **actor_cfg)
-  except Exception as e:
-    raise CheckpointError(f"teacher export {export} ({config}) does not fit this env's observations "
-                          f"({type(e).__name__}: {str(e)[:300]})") from e
-  load_actor_from_export(actor, export)
-  actor = actor.to(device).eval()
-  for q in actor.parameters():
-    q.requires_grad_(False)
-  return actor, {"path": str(export), "sha256": file_sha256(export), "iter": None, "config": str(config)}
+  return train_cfg
 
 
 @contextlib.contextmanager
