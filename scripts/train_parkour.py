@@ -95,7 +95,7 @@ def train_teacher(args) -> dict:
   if args.eval_only:
     if not args.resume:
       raise ValueError("--eval-only needs --resume RUN")
-    return evaluate(run_dir, cfg, device, args.eval_episodes or 600)
+    return evaluate(run_dir, cfg, device, args.eval_episodes or 600, latent=args.teacher_latent)
   if rank == 0:
     snapshot_config(run_dir, args.config, cfg)
 
@@ -152,24 +152,35 @@ def _minutes_left(max_minutes: float | None, warm: dict | None) -> float | None:
   return max(0.0, max_minutes - warm["elapsed_s"] / 60.0)
 
 
-def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episodes: int) -> dict:
-  """The exported (history-latent) teacher on fresh worlds, no curriculum -> eval.json / eval.md."""
+def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episodes: int,
+             latent: str = "history") -> dict:
+  """The exported teacher on fresh worlds, no curriculum -> eval.json / eval.md. latent "history" runs
+  the TorchScript export as deployed; "priv" rebuilds its actor (rl/teacher_export.py) and acts on the
+  privileged latent instead -> eval_priv.json / eval_priv.md, on the same worlds."""
   import torch
+
+  from parkoursafe.rl.distill import load_teacher
 
   policy_path = run_dir / "exported" / "policy.pt"
   if not policy_path.is_file():
     raise FileNotFoundError(f"no exported policy at {policy_path}: train first")
-  policy = torch.jit.load(str(policy_path), map_location=device)
-  groups = list(cfg.train.get("obs_groups", {}).get("actor", ["proprio", "scan", "priv", "history"]))
   env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes),
                                 curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False))
   env = ParkourEnv(env_cfg, device=device)
-  res = evaluate_teacher(env, lambda obs: policy(torch.cat([obs[g] for g in groups], dim=1)), episodes)
-  res.update(policy=str(policy_path), policy_sha256=file_sha256(policy_path),
+  if latent == "history":
+    policy = torch.jit.load(str(policy_path), map_location=device)
+    groups = list(cfg.train.get("obs_groups", {}).get("actor", ["proprio", "scan", "priv", "history"]))
+    act = lambda obs: policy(torch.cat([obs[g] for g in groups], dim=1))  # noqa: E731
+  else:
+    actor, _ = load_teacher(policy_path, env.get_observations(), device)
+    act = lambda obs: actor.act_inference(obs, latent=latent)  # noqa: E731
+  res = evaluate_teacher(env, act, episodes)
+  res.update(policy=str(policy_path), policy_sha256=file_sha256(policy_path), latent=latent,
              seed=EVAL_SEED, device=device, num_envs=env.num_envs)
-  (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
-  md = format_markdown(res, f"parkour teacher, {run_dir.name}")
-  (run_dir / "eval.md").write_text(md)
+  stem = "eval" if latent == "history" else f"eval_{latent}"
+  (run_dir / f"{stem}.json").write_text(json.dumps(res, indent=2))
+  md = format_markdown(res, f"parkour teacher ({latent} latent), {run_dir.name}")
+  (run_dir / f"{stem}.md").write_text(md)
   print(md, flush=True)
   return res
 
@@ -460,6 +471,9 @@ def main(argv=None) -> dict:
                   "export (policy.pt with its config.yaml, e.g. assets/policies/parkour_teacher)")
   ap.add_argument("--init-from", default=None, help="teacher: start a new run from this teacher export's actor "
                   "(policy.pt with its config.yaml); the critic is fitted alone first")
+  ap.add_argument("--teacher-latent", choices=("history", "priv"), default="history",
+                  help="teacher --eval-only: the latent the actor acts on (history: the export as deployed; "
+                  "priv: the privileged latent, to measure what the history encoder loses)")
   ap.add_argument("--avoid-policy", default=None, help="depth2ray: avoid policy TorchScript (policy.pt) for data/eval")
   args = ap.parse_args(argv)
   config, root = PHASE_DEFAULTS[args.phase]

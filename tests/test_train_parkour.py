@@ -4,6 +4,7 @@ policy drives evaluate_teacher."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -82,6 +83,14 @@ def test_teacher_trains_checkpoints_and_resumes_exactly(small_config, tmp_path):
   assert res["complete"] and res["episodes"] == 4 and res["num_envs"] == 4
   assert sum(s["episodes"] for kind in res["by_terrain"].values() for s in kind.values()) == 4
   assert (run_dir / "eval.json").exists() and "| all | all | 4 |" in (run_dir / "eval.md").read_text()
+  # --teacher-latent priv: the rebuilt actor on the privileged latent, same worlds, its own files
+  history_eval = (run_dir / "eval.json").read_text()
+  priv = run(mod, "--config", small_config, "--device", "cpu", "--resume", run_dir, "--eval-only", "--eval-episodes", 4,
+             "--teacher-latent", "priv")
+  assert priv["latent"] == "priv" and res["latent"] == "history" and priv["episodes"] == 4
+  assert json.loads((run_dir / "eval_priv.json").read_text())["latent"] == "priv"
+  assert "priv latent" in (run_dir / "eval_priv.md").read_text()
+  assert (run_dir / "eval.json").read_text() == history_eval
 
 
 def test_bad_resume_fails_loudly(small_config, tmp_path):
