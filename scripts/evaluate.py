@@ -99,9 +99,14 @@ def main(argv=None) -> dict:
   print(f"evaluating {len(methods)} method(s) (+{len(cells)} Table II cells on {cfg.table2_suite}) on "
         f"{[s.name for s in suites]}, {episodes} episodes each, device {device}", flush=True)
   results = []
-  for suite in suites:
+  no_videos = dataclasses.replace(cfg, videos=dataclasses.replace(cfg.videos, enabled=False))
+  for i, suite in enumerate(suites):
     names = methods + (cells if suite.name == cfg.table2_suite else [])
     results.append(evaluate_suite(cfg, suite, names, episodes, device))
+    if i + 1 < len(suites):  # a partial write: a run cut short by a time limit keeps the suites it finished
+      write_outputs(no_videos, results, methods + cells, device, episodes, args.out,
+                    pending=tuple(s.name for s in suites[i + 1:]))
+      print(f"[{suite.name}] done after {time.perf_counter() - t0:.0f} s; partial outputs in {args.out}", flush=True)
   paths = write_outputs(cfg, results, methods + cells, device, episodes, args.out)
   for r in results:
     grouped: dict[str, list[str]] = {}

@@ -92,6 +92,7 @@ def test_cpu_smoke_evaluation_writes_every_output(tmp_path):
   assert "no selector predictor checkpoint" in s["not_available"]["selector"]
   assert "selector/lstm_n50_ray" in s["not_available"] and "mlp_n10_ray" not in json.dumps(s["not_available"])
   assert rec["device"]["device"] == "cpu" and rec["device"]["card"] is None and rec["config"]["env"]["task"]
+  assert rec["suites_pending"] == [] and "Partial" not in (out / "table1.md").read_text()
   assert set(rec["suites"]["mixed"]["methods"]["oracle"]["by_level"]) <= {str(i) for i in range(6)}
 
   t1, t2 = (out / "table1.md").read_text(), (out / "table2.md").read_text()
@@ -105,6 +106,38 @@ def test_cpu_smoke_evaluation_writes_every_output(tmp_path):
   assert videos and all((out / v["path"]).is_file() and apng_frame_count(out / v["path"]) == v["frames"] >= 2
                         for v in videos)
   assert {v["method"] for v in videos} >= {"parkour_only", "avoid_only"} and rec["video_renderer"]
+
+
+def test_a_run_cut_short_keeps_the_suites_it_finished(tmp_path, monkeypatch):
+  """Outputs are written after each suite: when the second suite never finishes (a device lease's time
+  limit), the first suite's tables and JSON are on disk and say which suite is missing."""
+  import parkoursafe.eval.navigation as navigation
+
+  real, calls = navigation.evaluate_suite, []
+
+  def first_suite_only(cfg, suite, *args, **kwargs):
+    calls.append(suite.name)
+    if len(calls) > 1:
+      raise KeyboardInterrupt("time limit")
+    return real(cfg, suite, *args, **kwargs)
+
+  monkeypatch.setattr(navigation, "evaluate_suite", first_suite_only)
+  cfg = yaml.safe_load((ROOT / "configs" / "eval" / "default.yaml").read_text())
+  cfg["checkpoints"].update(avoid=str(AVOID))
+  cfg["env"]["task"].update(episode_length_s=0.6, stall_terminate_s=0.3)
+  path = tmp_path / "eval.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  out = tmp_path / "out"
+  with pytest.raises(KeyboardInterrupt):
+    load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "2", "--out", str(out),
+                        "--methods", "avoid_only"])
+  assert calls == ["paper_tracks", "mixed"]
+  rec = json.loads((out / "evaluation.json").read_text())
+  assert rec["suites_pending"] == ["mixed"] and list(rec["suites"]) == ["paper_tracks"]
+  assert rec["suites"]["paper_tracks"]["methods"]["avoid_only"]["summary"]["episodes"] == 2
+  t1 = (out / "table1.md").read_text()
+  assert t1.startswith("**Partial: suite(s) `mixed` not evaluated yet.**") and "## Suite `paper_tracks`" in t1
+  assert len(list(csv.DictReader(open(out / "episodes.csv")))) == 2
 
 
 def test_avoid_on_depth2ray_rays(tmp_path):

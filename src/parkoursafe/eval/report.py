@@ -253,18 +253,22 @@ def write_videos(cfg: EvalConfig, results: list[SuiteResult], out_dir: Path,
 
 
 def write_outputs(cfg: EvalConfig, results: list[SuiteResult], methods: list[str], device: str, episodes: int,
-                  out_dir: str | Path, log=print) -> dict[str, Path]:
+                  out_dir: str | Path, log=print, pending: tuple[str, ...] = ()) -> dict[str, Path]:
+  """Every output file for the suites in `results`. `pending`: suites still to run (a partial write after
+  each suite, so a run cut short by a time limit keeps what it finished); the tables and the JSON say so."""
   out = Path(out_dir)
   out.mkdir(parents=True, exist_ok=True)
   table1_methods = [m for m in methods if not m.startswith("selector/")]
   t2 = next((r for r in results if r.suite.name == cfg.table2_suite), None)
   paths = {"table1": out / "table1.md", "table2": out / "table2.md", "csv": out / "episodes.csv",
            "json": out / "evaluation.json", "plot": out / "success_time.png"}
-  paths["table1"].write_text(table1_markdown(results, table1_methods, cfg.avoid_rays))
-  paths["table2"].write_text(table2_markdown(t2, cfg.table2_suite))
+  note = (f"**Partial: suite(s) {', '.join(f'`{n}`' for n in pending)} not evaluated yet.**\n\n" if pending else "")
+  paths["table1"].write_text(note + table1_markdown(results, table1_methods, cfg.avoid_rays))
+  paths["table2"].write_text(note + table2_markdown(t2, cfg.table2_suite))
   write_episodes_csv(results, paths["csv"])
   bar_chart(results, table1_methods, paths["plot"])
   videos, renderer = write_videos(cfg, results, out, log) if cfg.videos.enabled else ([], None)
   rec = json_record(cfg, results, methods, device, episodes, videos, renderer)
+  rec["suites_pending"] = list(pending)
   paths["json"].write_text(json.dumps(rec, indent=1))
   return paths
