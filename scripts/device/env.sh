@@ -25,3 +25,16 @@ split_latest_checkpoint() {
   local c; c=$(ls -1v "$1"/model_*.pt 2>/dev/null | tail -1)
   mkdir -p /tmp/pipe/big && [ -n "$c" ] && split -b 15M -d "$c" "/tmp/pipe/big/$2_$(basename "$c" .pt).part"
 }
+# save_student RUN_DIR DEST: the run's newest student checkpoint as a deployable student.pt (weights and config)
+save_student() {
+  python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
+    "$(ls -1v "$1"/model_*.pt | tail -1)" "$2"
+}
+# ship_selector_cells GRID_RUN: each trained cell's predictor.pt into assets/policies/selector/<cell>/
+ship_selector_cells() {
+  local c n
+  for c in "$1"/cells/*/; do
+    n=$(basename "$c"); [ -f "$c/predictor.pt" ] && mkdir -p "assets/policies/selector/$n" && cp "$c/predictor.pt" "assets/policies/selector/$n/"
+  done
+  return 0
+}

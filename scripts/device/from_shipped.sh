@@ -29,16 +29,13 @@ python scripts/train_parkour.py --phase student --teacher "$teacher" --device "$
 stage "student done (rc $?)"
 student=$RUNS/parkour_student/student_v2
 # the deployable student (weights and config, as shipped) beside the run, so watch.sh's light tarball has it
-python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
-  "$(ls -1v "$student"/model_*.pt | tail -1)" "$student/student.pt"
+save_student "$student" "$student/student.pt"
 if [ "${CHAIN:-1}" = 1 ]; then  # CHAIN=0: a short lease stops after the trainings and their evaluations
 cp "$student/student.pt" "$student"/eval.* assets/policies/parkour_student/
 python scripts/train_selector.py --collect --grid --parkour-policy "$student" --depth2ray assets/policies/depth2ray/depth2ray.pt \
   --device "$dev" --max-minutes "${SEL_MIN:-4}" ${SEL_EXTRA:---num-envs 2048 --steps 500} --run-root "$RUNS/selector" --name grid_v2 > "$OUT/selector.log" 2>&1
 stage "selector done (rc $?)"
-for c in "$RUNS"/selector/grid_v2/cells/*/; do
-  n=$(basename "$c"); [ -f "$c/predictor.pt" ] && mkdir -p "assets/policies/selector/$n" && cp "$c/predictor.pt" "assets/policies/selector/$n/"
-done
+ship_selector_cells "$RUNS/selector/grid_v2"
 cp "$RUNS"/selector/grid_v2/*.md assets/policies/selector/ 2>/dev/null
 tar czf "$OUT/shipped.tgz" assets/policies/parkour_student assets/policies/selector
 # Table I with each ray source and Table II side by side, each bounded so the outputs are tarred in time

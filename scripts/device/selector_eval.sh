@@ -6,15 +6,14 @@ set -u
 source scripts/device/env.sh
 cmin=$1; avoid=$RUNS/avoid/$2
 mkdir -p assets/policies/parkour_student assets/policies/avoid assets/policies/depth2ray assets/policies/selector
-python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
-  "$(ls -1v "$RUNS"/parkour_student/student_v1/model_*.pt | tail -1)" assets/policies/parkour_student/student.pt
+save_student "$RUNS/parkour_student/student_v1" assets/policies/parkour_student/student.pt
 cp "$avoid/exported/policy.pt" assets/policies/avoid/policy.pt
 cp "$RUNS/depth2ray/d2r_v1/depth2ray.pt" assets/policies/depth2ray/depth2ray.pt
 python scripts/train_selector.py --collect --grid --parkour-policy "$RUNS/parkour_student/student_v1" \
   --depth2ray "$RUNS/depth2ray/d2r_v1/depth2ray.pt" --device "${DEVICE:-cuda}" --max-minutes "$cmin" ${SEL_EXTRA:-} \
   --run-root "$RUNS/selector" --name grid_v1 > "$OUT/selector.log" 2>&1
 echo "selector rc=$?"; grep -v "^Module" "$OUT/selector.log" | tail -30
-for c in "$RUNS"/selector/grid_v1/cells/*/; do n=$(basename "$c"); mkdir -p "assets/policies/selector/$n"; cp "$c/predictor.pt" "assets/policies/selector/$n/" 2>/dev/null; done
+ship_selector_cells "$RUNS/selector/grid_v1"
 # Table I and the baselines first (1024 episodes per method and suite on a GPU), then the Table II
 # grid with fewer episodes; each bounded so the outputs are tarred before the call ends
 timeout "${EVAL1_S:-200}" python scripts/evaluate.py --device "${DEVICE:-cuda}" --methods table1,baselines \

@@ -23,8 +23,7 @@ python scripts/train_parkour.py --phase student --teacher assets/policies/parkou
   --eval-episodes "${STUDENT_EVAL:-512}" --run-root "$RUNS/parkour_student" --name student_v2 > "$OUT/student.log" 2>&1
 stage "student done (rc $?)"
 student=$RUNS/parkour_student/student_v2
-python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
-  "$(ls -1v "$student"/model_*.pt | tail -1)" "$student/student.pt"
+save_student "$student" "$student/student.pt"
 fi
 wait $e1 $e2
 tar czf "$OUT/shipped.tgz" -C "$RUNS" $(cd "$RUNS" && ls -d results results_d2r 2>/dev/null)
