@@ -47,7 +47,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from parkoursafe.config import bounded, load
+from parkoursafe.config import bounded, load, validate
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
 from parkoursafe.envs.parkour import PROPRIO_SLICES, ParkourEnv, ParkourEnvConfig, evaluate_teacher
 from parkoursafe.rl.checkpoint import file_sha256
@@ -95,7 +95,8 @@ def train_teacher(args) -> dict:
   if args.eval_only:
     if not args.resume:
       raise ValueError("--eval-only needs --resume RUN")
-    return evaluate(run_dir, cfg, device, args.eval_episodes or 600, latent=args.teacher_latent)
+    return evaluate(run_dir, cfg, device, args.eval_episodes or 600, latent=args.teacher_latent,
+                    start_speed=args.eval_start_speed)
   if rank == 0:
     snapshot_config(run_dir, args.config, cfg)
 
@@ -119,7 +120,7 @@ def train_teacher(args) -> dict:
   (run_dir / "last_run.json").write_text(json.dumps(result, indent=2))
   print(json.dumps(result), flush=True)
   if args.eval_episodes:
-    result["eval"] = evaluate(run_dir, cfg, device, args.eval_episodes)
+    result["eval"] = evaluate(run_dir, cfg, device, args.eval_episodes, start_speed=args.eval_start_speed)
   return result
 
 
@@ -153,10 +154,12 @@ def _minutes_left(max_minutes: float | None, warm: dict | None) -> float | None:
 
 
 def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episodes: int,
-             latent: str = "history") -> dict:
+             latent: str = "history", start_speed: float = 0.0) -> dict:
   """The exported teacher on fresh worlds, no curriculum -> eval.json / eval.md. latent "history" runs
   the TorchScript export as deployed; "priv" rebuilds its actor (rl/teacher_export.py) and acts on the
-  privileged latent instead -> eval_priv.json / eval_priv.md, on the same worlds."""
+  privileged latent instead -> eval_priv.json / eval_priv.md, on the same worlds. Every episode starts
+  at rest, whatever start speeds the config trains with; start_speed > 0 starts every one running
+  forward at that speed instead (a take-over in motion) -> eval_start<v>.*, again on the same worlds."""
   import torch
 
   from parkoursafe.rl.distill import load_teacher
@@ -164,7 +167,9 @@ def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episode
   policy_path = run_dir / "exported" / "policy.pt"
   if not policy_path.is_file():
     raise FileNotFoundError(f"no exported policy at {policy_path}: train first")
-  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes),
+  parkour = dataclasses.replace(cfg.env.parkour, start_speed_range=(start_speed, start_speed), start_speed_fraction=1.0)
+  validate(parkour, "--eval-start-speed", "env.parkour.")
+  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes), parkour=parkour,
                                 curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False))
   env = ParkourEnv(env_cfg, device=device)
   if latent == "history":
@@ -175,11 +180,12 @@ def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episode
     actor, _ = load_teacher(policy_path, env.get_observations(), device)
     act = lambda obs: actor.act_inference(obs, latent=latent)  # noqa: E731
   res = evaluate_teacher(env, act, episodes)
-  res.update(policy=str(policy_path), policy_sha256=file_sha256(policy_path), latent=latent,
+  res.update(policy=str(policy_path), policy_sha256=file_sha256(policy_path), latent=latent, start_speed=start_speed,
              seed=EVAL_SEED, device=device, num_envs=env.num_envs)
-  stem = "eval" if latent == "history" else f"eval_{latent}"
+  stem = "eval" + ("" if latent == "history" else f"_{latent}") + (f"_start{start_speed:g}" if start_speed > 0 else "")
   (run_dir / f"{stem}.json").write_text(json.dumps(res, indent=2))
-  md = format_markdown(res, f"parkour teacher ({latent} latent), {run_dir.name}")
+  start = f", every episode starting at {start_speed:g} m/s" if start_speed > 0 else ""
+  md = format_markdown(res, f"parkour teacher ({latent} latent{start}), {run_dir.name}")
   (run_dir / f"{stem}.md").write_text(md)
   print(md, flush=True)
   return res
@@ -280,7 +286,9 @@ def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str,
   from parkoursafe.rl.student import ParkourPolicy
 
   ckpt = _latest_checkpoint(run_dir)
-  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes),
+  parkour = dataclasses.replace(cfg.env.parkour, start_speed_range=(start_speed, start_speed), start_speed_fraction=1.0)
+  validate(parkour, "--eval-start-speed", "env.parkour.")
+  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes), parkour=parkour,
                                 curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False))
   student = ParkourPolicy.load(ckpt, device=device)
   env = ParkourEnv(env_cfg, device=device)
@@ -474,6 +482,9 @@ def main(argv=None) -> dict:
   ap.add_argument("--teacher-latent", choices=("history", "priv"), default="history",
                   help="teacher --eval-only: the latent the actor acts on (history: the export as deployed; "
                   "priv: the privileged latent, to measure what the history encoder loses)")
+  ap.add_argument("--eval-start-speed", type=float, default=0.0,
+                  help="teacher evaluation: every episode starts with the base running forward at this speed "
+                  "(m/s), as when another policy hands the robot over in motion (default 0: at rest)")
   ap.add_argument("--avoid-policy", default=None, help="depth2ray: avoid policy TorchScript (policy.pt) for data/eval")
   args = ap.parse_args(argv)
   config, root = PHASE_DEFAULTS[args.phase]

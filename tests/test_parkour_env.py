@@ -211,6 +211,29 @@ def test_added_mass_acts_in_the_physics():
   assert z[1] < z[0] - 0.003 and z[3] < z[2] - 0.003, f"the 4 kg payload should sink the trunk: {z.tolist()}"
 
 
+def test_start_speed_moves_the_reset_robot_along_its_heading():
+  from parkoursafe.envs.math_utils import yaw_of
+  from parkoursafe.envs.parkour import ParkourTaskConfig
+
+  e = make_env(parkour=ParkourTaskConfig(start_speed_range=(2.0, 2.0)),
+               domain_rand=dict_dr(push_interval_s=0.0))
+  e.reset()
+  rest = make_env(domain_rand=dict_dr(push_interval_s=0.0))
+  rest.reset()  # start speeds draw from their own stream: the same worlds, only moving
+  assert torch.equal(e.sim.world_terrain, rest.sim.world_terrain) and torch.equal(e.added_mass, rest.added_mass)
+  assert torch.equal(e.sim.qpos, rest.sim.qpos) and (rest.sim.qvel == 0).all()
+  yaw = yaw_of(e.sim.qpos[:, 3:7])
+  heading = torch.stack((torch.cos(yaw), torch.sin(yaw)), dim=1)
+  assert torch.allclose((e.sim.qvel[:, 0:2] * heading).sum(1), torch.full((N,), 2.0))
+  start = e.base_pos[:, :2].clone()
+  for _ in range(5):  # 0.1 s: the physics carries the given speed on (friction slows it, nothing reverses it)
+    e.step(torch.zeros(N, 12))
+  ahead = ((e.base_pos[:, :2] - start) * heading).sum(1)
+  assert (ahead > 0.1).all(), ahead.tolist()
+  with pytest.raises(ValueError, match="start_speed_range"):
+    ParkourTaskConfig(start_speed_range=(2.0, 1.0))
+
+
 def dict_dr(**kw):
   from parkoursafe.envs.parkour import DomainRandConfig
 

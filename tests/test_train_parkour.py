@@ -91,6 +91,15 @@ def test_teacher_trains_checkpoints_and_resumes_exactly(small_config, tmp_path):
   assert json.loads((run_dir / "eval_priv.json").read_text())["latent"] == "priv"
   assert "priv latent" in (run_dir / "eval_priv.md").read_text()
   assert (run_dir / "eval.json").read_text() == history_eval
+  # --eval-start-speed: the same worlds taken over in motion, its own files; out of range fails by name
+  fast = run(mod, "--config", small_config, "--device", "cpu", "--resume", run_dir, "--eval-only", "--eval-episodes", 4,
+             "--eval-start-speed", 3)
+  assert fast["start_speed"] == 3 and res["start_speed"] == 0 and fast["episodes"] == 4
+  assert "starting at 3 m/s" in (run_dir / "eval_start3.md").read_text()
+  assert (run_dir / "eval.json").read_text() == history_eval
+  with pytest.raises(ValueError, match="start_speed_range"):
+    run(mod, "--config", small_config, "--device", "cpu", "--resume", run_dir, "--eval-only", "--eval-episodes", 4,
+        "--eval-start-speed", 9)
 
 
 def test_bad_resume_fails_loudly(small_config, tmp_path):
@@ -185,3 +194,16 @@ def test_teacher_export_rebuilds_the_actor_and_warm_starts_a_run(small_config, t
   assert a2["optimizer_state_dict"]["param_groups"][0]["lr"] == lr, "the adaptive schedule ran while held"
   with pytest.raises(ValueError, match="--init-from"):
     run(mod, *common, "--config", warm_cfg, "--resume", warm_dir, "--init-from", export, "--iterations", 4)
+
+
+def test_handover_teacher_config_is_the_teacher_with_start_speeds():
+  from parkoursafe.config import load, to_dict
+
+  cls = load_script().TrainParkourTeacherConfig
+  base = to_dict(load(cls, ROOT / "configs" / "train_parkour_teacher.yaml"))
+  handover = to_dict(load(cls, ROOT / "configs" / "train_parkour_teacher_handover.yaml"))
+  assert handover["env"]["parkour"]["start_speed_range"] == [0.0, 3.5]
+  assert handover["env"]["parkour"]["start_speed_fraction"] == 0.5
+  for key in ("start_speed_range", "start_speed_fraction"):
+    del base["env"]["parkour"][key], handover["env"]["parkour"][key]
+  assert handover == base

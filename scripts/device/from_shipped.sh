@@ -7,6 +7,8 @@
 # and once the student is done: the selector dataset and Table II grid with it (SEL_MIN), then Table I
 # (privileged rays; with D2R_TABLE=1 also on Depth2Ray's rays) and Table II at GRID_EPISODES, each bounded by EVAL_S.
 # usage: TEACHER_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. [CHAIN=0] bash scripts/device/from_shipped.sh
+# TEACHER_CONFIG picks the teacher's config (default configs/train_parkour_teacher.yaml), e.g.
+# configs/train_parkour_teacher_handover.yaml for episodes that start at speed.
 # A CPU dry run of the whole chain (in a clone: it writes into assets/policies): DEVICE=cpu TEACHER_ENVS=8
 # D2R_CONFIG=configs/train_depth2ray_cpu.yaml D2R_ENVS=8 STUDENT_ENVS=8 SEL_EXTRA="--num-envs 8 --steps 60" and small *_EVAL.
 set -u
@@ -16,7 +18,7 @@ stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 dev=${DEVICE:-cuda}
 teacher=assets/policies/parkour_teacher
 stage start
-python scripts/train_parkour.py --phase teacher --init-from "$teacher" --device "$dev" --max-minutes "${TEACHER_MIN:-15}" ${TEACHER_ENVS:+--num-envs "$TEACHER_ENVS"} \
+python scripts/train_parkour.py --phase teacher --init-from "$teacher" ${TEACHER_CONFIG:+--config "$TEACHER_CONFIG"} --device "$dev" --max-minutes "${TEACHER_MIN:-15}" ${TEACHER_ENVS:+--num-envs "$TEACHER_ENVS"} \
   --eval-episodes "${TEACHER_EVAL:-600}" --run-root "$RUNS/parkour_teacher" --name teacher_v4 > "$OUT/teacher.log" 2>&1 &
 pt=$!
 python scripts/train_parkour.py --phase depth2ray --avoid-policy assets/policies/avoid/policy.pt --device "$dev" ${D2R_CONFIG:+--config "$D2R_CONFIG"} ${D2R_ENVS:+--num-envs "$D2R_ENVS"} \

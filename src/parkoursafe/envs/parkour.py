@@ -56,7 +56,7 @@ from parkoursafe.config import bounded
 from parkoursafe.envs import parkour_rewards as P
 from parkoursafe.envs.avoid import AvoidObsConfig, avoid_policy_observation, depth_camera_state, load_depth_camera_state
 from parkoursafe.envs.curriculum import CurriculumConfig, TerrainCurriculum, promotion
-from parkoursafe.envs.math_utils import wrap_to_pi
+from parkoursafe.envs.math_utils import wrap_to_pi, yaw_of
 from parkoursafe.envs.nav import NavigationEnv, NavTaskConfig
 from parkoursafe.robot.a1 import RobotConfig, default_joint_pos
 from parkoursafe.sensors import (ContactSensor, ContactSensorConfig, DepthCamera, DepthCameraConfig, RayFan, RayFanConfig,
@@ -95,6 +95,10 @@ class ParkourTaskConfig:
   reach_delay_s: float = bounded(0.1, 0.0, None)  # time within reach_radius before the next waypoint
   speed_range: Range = bounded((0.4, 1.2), 0.0, 10.0)  # commanded speed (m/s), drawn per episode
   speed_resample_s: float = bounded(0.0, 0.0, None)  # 0: one command per episode
+  # forward base speed (m/s, along the start heading) given at reset: trains the take-over of a robot
+  # that another policy (avoid runs at ~3 m/s) hands over in motion; (0, 0) starts at rest
+  start_speed_range: Range = bounded((0.0, 0.0), 0.0, 5.0)
+  start_speed_fraction: float = bounded(1.0, 0.0, 1.0)  # share of episodes that start at speed
   min_base_z: float = bounded(-0.25, None, None)  # terminate when the base is this far below the start surface
   success_bootstraps: bool = True  # success is a time-out (bootstrapped), not a failure termination
   clip_actions: float = bounded(1.2, 0.0, None)  # Extreme Parkour clips actions at 1.2
@@ -102,6 +106,8 @@ class ParkourTaskConfig:
   def __post_init__(self):
     if self.speed_range[0] > self.speed_range[1]:
       raise ValueError("speed_range: low end above the high end")
+    if self.start_speed_range[0] > self.start_speed_range[1]:
+      raise ValueError("start_speed_range: low end above the high end")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -303,6 +309,9 @@ class ParkourEnv(NavigationEnv):
     self._reach_steps = int(round(p.reach_delay_s / self.dt))
     self._push_steps = int(round(cfg.domain_rand.push_interval_s / self.dt))
     self._resample_steps = int(round(p.speed_resample_s / self.dt))
+    # start speeds draw from their own stream, so a config with them meets the same worlds (terrains,
+    # randomised physics) as one without: the two evaluations compare episode by episode
+    self._start_gen = torch.Generator(device=dev).manual_seed(int(self.gen.initial_seed()) + 7919)
     self._task_ready = True
 
   def _uniform(self, lo: float, hi: float, *shape) -> torch.Tensor:
@@ -335,6 +344,8 @@ class ParkourEnv(NavigationEnv):
     sim.kd_scale.copy_(torch.where(m1, self._uniform(*d.kd_factor, 12), sim.kd_scale))
     self._apply_model_params()
     self.cmd_speed = torch.where(m, self._uniform(*p.speed_range), self.cmd_speed)
+    if p.start_speed_range[1] > 0.0:
+      self._give_start_speed(m, p)
     # (buffers that steps reassign are reassigned here too: a step inside torch.inference_mode
     # leaves inference tensors behind, which must never be updated in place outside it)
     self.wp_idx = torch.where(m, 0, self.wp_idx)
@@ -347,6 +358,16 @@ class ParkourEnv(NavigationEnv):
     self._hist_pending |= m
     if self.depth_camera is not None:  # the simulator has reset these worlds: fresh frames in every latency slot
       self.depth_camera.reset(m)
+
+  def _give_start_speed(self, mask: torch.Tensor, p: ParkourTaskConfig) -> None:
+    """Sets the base's world xy velocity of the reset worlds to a forward speed along their start
+    heading (a share p.start_speed_fraction of them; the rest start at rest)."""
+    u = torch.rand(2, self.num_envs, device=self.device, generator=self._start_gen)
+    lo, hi = p.start_speed_range
+    speed, moving = lo + (hi - lo) * u[0], mask & (u[1] < p.start_speed_fraction)
+    yaw = yaw_of(self.sim.qpos[:, 3:7])
+    v = speed[:, None] * torch.stack((torch.cos(yaw), torch.sin(yaw)), dim=1)
+    self.sim.qvel[:, 0:2] = torch.where(moving[:, None], v, self.sim.qvel[:, 0:2])
 
   def _apply_model_params(self) -> None:
     """Writes every world's mass, COM and friction into the batched model fields."""
@@ -561,7 +582,8 @@ class ParkourEnv(NavigationEnv):
   def _extra_state(self) -> dict:
     self._ensure_task()
     out = {"task": {k: getattr(self, k).clone() for k in self._TASK_STATE},
-           "curriculum": self.curriculum.state_dict(), "history": self.history.state_dict()}
+           "curriculum": self.curriculum.state_dict(), "history": self.history.state_dict(),
+           "start_generator": self._start_gen.get_state()}
     if self.depth_camera is not None:
       out["depth_camera"] = depth_camera_state(self.depth_camera)
     return out
@@ -574,6 +596,8 @@ class ParkourEnv(NavigationEnv):
       setattr(self, k, state["task"][k].to(device=self.device, dtype=cur.dtype).clone())
     self.curriculum.load_state_dict(state["curriculum"])
     self.history.load_state_dict(state["history"])
+    if "start_generator" in state:  # absent in states saved before start speeds existed
+      self._start_gen.set_state(state["start_generator"].cpu())
     if self.depth_camera is not None:
       if "depth_camera" not in state:
         raise ValueError("env state has no depth camera state but this env has obs.use_depth on")
