@@ -25,7 +25,7 @@ python scripts/train_parkour.py --phase teacher --eval-only --resume "$RUNS/ship
   --device "$dev" --config assets/policies/parkour_teacher/config.yaml > "$OUT/shipped_teacher.log" 2>&1
 stage "shipped teacher at 3.2 m/s (rc $?)"
 cp "$run"/eval*.json "$run"/eval*.md "$run"/last_run.json "$run"/warm_start.json "$OUT/" 2>/dev/null
-cp "$RUNS"/shipped_teacher/eval*.json "$RUNS"/shipped_teacher/eval*.md "$OUT/" 2>/dev/null
+for f in "$RUNS"/shipped_teacher/eval*.json "$RUNS"/shipped_teacher/eval*.md; do cp "$f" "$OUT/shipped_$(basename "$f")"; done 2>/dev/null
 printf 'base: %s\ncheckpoints:\n  parkour: %s\n' "$PWD/configs/eval/default.yaml" "$run/exported/policy.pt" > "$RUNS/handover_eval.yaml"
 timeout "${EVAL_S:-240}" python scripts/evaluate.py --config "$RUNS/handover_eval.yaml" --device "$dev" --no-videos \
   ${EVAL_EPISODES:+--episodes "$EVAL_EPISODES"} --methods parkour_only,avoid_only,oracle,reach_avoid --out "$RUNS/results_handover" > "$OUT/evaluate.log" 2>&1
