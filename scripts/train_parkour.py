@@ -153,6 +153,15 @@ def _minutes_left(max_minutes: float | None, warm: dict | None) -> float | None:
   return max(0.0, max_minutes - warm["elapsed_s"] / 60.0)
 
 
+def eval_env_config(env: ParkourEnvConfig, episodes: int, start_speed: float = 0.0) -> ParkourEnvConfig:
+  """The evaluation worlds: EVAL_SEED, no curriculum (every kind and level alike), every episode at rest
+  whatever start speeds the config trains with, or all of them at start_speed (m/s)."""
+  parkour = dataclasses.replace(env.parkour, start_speed_range=(start_speed, start_speed), start_speed_fraction=1.0)
+  validate(parkour, "--eval-start-speed", "env.parkour.")
+  return dataclasses.replace(env, seed=EVAL_SEED, num_envs=min(env.num_envs, episodes), parkour=parkour,
+                             curriculum=dataclasses.replace(env.curriculum, enabled=False))
+
+
 def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episodes: int,
              latent: str = "history", start_speed: float = 0.0) -> dict:
   """The exported teacher on fresh worlds, no curriculum -> eval.json / eval.md. latent "history" runs
@@ -167,10 +176,7 @@ def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episode
   policy_path = run_dir / "exported" / "policy.pt"
   if not policy_path.is_file():
     raise FileNotFoundError(f"no exported policy at {policy_path}: train first")
-  parkour = dataclasses.replace(cfg.env.parkour, start_speed_range=(start_speed, start_speed), start_speed_fraction=1.0)
-  validate(parkour, "--eval-start-speed", "env.parkour.")
-  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes), parkour=parkour,
-                                curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False))
+  env_cfg = eval_env_config(cfg.env, episodes, start_speed)
   env = ParkourEnv(env_cfg, device=device)
   if latent == "history":
     policy = torch.jit.load(str(policy_path), map_location=device)
@@ -286,10 +292,7 @@ def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str,
   from parkoursafe.rl.student import ParkourPolicy
 
   ckpt = _latest_checkpoint(run_dir)
-  parkour = dataclasses.replace(cfg.env.parkour, start_speed_range=(start_speed, start_speed), start_speed_fraction=1.0)
-  validate(parkour, "--eval-start-speed", "env.parkour.")
-  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes), parkour=parkour,
-                                curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False))
+  env_cfg = eval_env_config(cfg.env, episodes)
   student = ParkourPolicy.load(ckpt, device=device)
   env = ParkourEnv(env_cfg, device=device)
   first = [True]
