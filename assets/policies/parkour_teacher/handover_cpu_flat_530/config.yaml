@@ -1,0 +1,4 @@
+base: ../../../../configs/train_parkour_teacher_handover.yaml
+env:
+  terrain:
+    kinds: [flat]
