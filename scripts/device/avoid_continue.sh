@@ -9,7 +9,6 @@
 set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
-stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 stage start
 jobs=()
 for spec in "$@"; do

@@ -19,6 +19,8 @@ v=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json
 # MuJoCo's EGL renderer only where libEGL exists: with MUJOCO_GL=egl and PyOpenGL but no libEGL,
 # `import mujoco` itself fails (seen on an H100 machine), and every script with it
 if ldconfig -p 2>/dev/null | grep -q "libEGL.so"; then export MUJOCO_GL=egl; else unset MUJOCO_GL; fi
+# stage MESSAGE: a time-stamped line in the job's log and in $OUT/stages.txt, which watch.sh prints
+stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 # split_latest_checkpoint RUN_DIR NAME: the run's newest model_*.pt (a teacher's is > 16 MiB, too big
 # for one returned file) in 15 MiB parts under /tmp/pipe/big, for a device call of its own to fetch
 split_latest_checkpoint() {

@@ -14,7 +14,6 @@
 set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
-stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 dev=${DEVICE:-cuda}
 teacher=assets/policies/parkour_teacher
 stage start

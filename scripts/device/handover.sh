@@ -8,7 +8,6 @@
 set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
-stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 dev=${DEVICE:-cuda}
 n=${TEACHER_EVAL:-1024}
 run=$RUNS/parkour_teacher/handover

@@ -8,7 +8,6 @@
 set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
-stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 stage start
 # BENCH_S=0 skips the sensor benchmark (it shares the card with the trainings)
 [ "${BENCH_S:-420}" -gt 0 ] && timeout "${BENCH_S:-420}" python benchmarks/sensors_throughput.py --device cuda --worlds 4096 \

@@ -8,7 +8,6 @@
 set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
-stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 dev=${DEVICE:-cuda}
 stage start
 ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --device "$dev" --methods table1,baselines --out "$RUNS/results" \

@@ -7,7 +7,6 @@
 set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
-stage() { echo "$(date +%T) [+${SECONDS}s] $*" | tee -a "$OUT/stages.txt"; }
 stage start
 name=${TEACHER_NAME:-teacher_v2}
 # TEACHER_FROM=DIR (carried, e.g. .devrun/teacher_v3 with config.yaml and model_K.pt): the run folder to
