@@ -314,8 +314,9 @@ class ParkourEnv(NavigationEnv):
     self._start_gen = torch.Generator(device=dev).manual_seed(int(self.gen.initial_seed()) + 7919)
     self._task_ready = True
 
-  def _uniform(self, lo: float, hi: float, *shape) -> torch.Tensor:
-    return lo + (hi - lo) * torch.rand(self.num_envs, *shape, device=self.device, generator=self.gen)
+  def _uniform(self, lo: float, hi: float, *shape, generator: torch.Generator | None = None) -> torch.Tensor:
+    gen = self.gen if generator is None else generator
+    return lo + (hi - lo) * torch.rand(self.num_envs, *shape, device=self.device, generator=gen)
 
   # ---------------------------------------------------------------- terrains (curriculum)
   def _sample_terrains(self, mask: torch.Tensor) -> torch.Tensor:
@@ -362,10 +363,9 @@ class ParkourEnv(NavigationEnv):
   def _give_start_speed(self, mask: torch.Tensor, p: ParkourTaskConfig) -> None:
     """Sets the base's world xy velocity of the reset worlds to a forward speed along their start
     heading (a share p.start_speed_fraction of them; the rest start at rest)."""
-    u = torch.rand(2, self.num_envs, device=self.device, generator=self._start_gen)
-    lo, hi = p.start_speed_range
-    speed, moving = lo + (hi - lo) * u[0], mask & (u[1] < p.start_speed_fraction)
-    yaw = yaw_of(self.sim.qpos[:, 3:7])
+    speed = self._uniform(*p.start_speed_range, generator=self._start_gen)
+    moving = mask & (self._uniform(0.0, 1.0, generator=self._start_gen) < p.start_speed_fraction)
+    yaw = yaw_of(self.sim.base_quat)
     v = speed[:, None] * torch.stack((torch.cos(yaw), torch.sin(yaw)), dim=1)
     self.sim.qvel[:, 0:2] = torch.where(moving[:, None], v, self.sim.qvel[:, 0:2])
 
