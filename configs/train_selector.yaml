@@ -46,6 +46,8 @@ collect:
       max_roll: 1.5
       max_pitch: 1.5
       terminate_on_trunk_contact: false
+      stall_terminate_s: 5.0      # a prolonged stall fails the episode, as in the evaluation (paper Sec. IV-B)
+      stall_speed: 0.1
     curriculum:
       enabled: false              # uniform over the bank: every height equally often
     obs:

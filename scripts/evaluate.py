@@ -20,6 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))  # run from a checkout without installing, too
 
+from parkoursafe.config import validate  # noqa: E402
 from parkoursafe.eval.config import (AVOID_RAY_SOURCES, EvalConfig, all_grid_cells, load_eval_config, load_suite,  # noqa: E402
                                      resolve)
 
@@ -40,6 +41,9 @@ def parse_args(argv=None):
   ap.add_argument("--no-videos", action="store_true", help="skip the rollout videos")
   ap.add_argument("--avoid-rays", choices=AVOID_RAY_SOURCES, default=None,
                   help="the avoid policy's rays: the privileged fan or Depth2Ray's from depth (default: the config's)")
+  ap.add_argument("--handover-max-speed", type=float, default=None,
+                  help="m/s: hand a world from avoid back to parkour only at or below this base speed "
+                       "(default: the config's handover_max_speed; none: the paper's ungated switch)")
   return ap.parse_args(argv)
 
 
@@ -87,6 +91,9 @@ def main(argv=None) -> dict:
     cfg = dataclasses.replace(cfg, videos=dataclasses.replace(cfg.videos, enabled=False))
   if args.avoid_rays:
     cfg = dataclasses.replace(cfg, avoid_rays=args.avoid_rays)
+  if args.handover_max_speed is not None:
+    cfg = dataclasses.replace(cfg, handover_max_speed=args.handover_max_speed)
+    validate(cfg, "--handover-max-speed")
   device = resolve_device(args.device or cfg.device)
   episodes = args.episodes or (cfg.cpu_episodes if device == "cpu" else cfg.gpu_episodes)
   methods, cells = method_list(args.methods, cfg)

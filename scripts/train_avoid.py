@@ -1,11 +1,13 @@
 """Trains the avoid policy (paper Sec. III-A) with PPO-Lagrangian.
 
   python scripts/train_avoid.py --config configs/train_avoid.yaml [--device cuda|cpu|auto]
-      [--max-minutes M] [--resume RUN] [--iterations N] [--num-envs N]
+      [--max-minutes M] [--resume RUN | --init-from EXPORT] [--iterations N] [--num-envs N]
 
 Writes into the run folder: TensorBoard logs, atomic checkpoints model_<k>.pt, the config as
 given and as resolved, and the exported actor (exported/policy.pt, TorchScript). A long
 training is a chain of short runs: `--resume RUN` continues exactly where RUN stopped.
+`--init-from` starts a new run from an exported actor (assets/policies/avoid, a policy.pt or a run
+folder): fresh critics, fitted alone for the config's warm_start_critic_iterations (rl/avoid_export.py).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +38,7 @@ CURVE_TAGS = ("Train/mean_reward", "Safety/episode_cost", "Safety/lambda", "/epi
 class TrainAvoidConfig:
   env: AvoidEnvConfig = dataclasses.field(default_factory=AvoidEnvConfig)
   iterations: int = bounded(1500, 1, None)
+  warm_start_critic_iterations: int = bounded(50, 0, None)  # --init-from: PPO updates of the critics alone first
   # rsl-rl 5.5.1 train cfg (num_steps_per_env, actor, critic, cost_critic, algorithm, ...):
   # checked by rsl-rl and by PPOLagrangianRunner when the runner is built
   train: dict[str, Any] = dataclasses.field(default_factory=dict)
@@ -56,7 +60,11 @@ def _main(argv=None) -> dict:
   add_common_args(ap, "configs/train_avoid.yaml", "runs/avoid")
   ap.add_argument("--eval-episodes", type=int, default=0, help="evaluate the exported policy on this many episodes")
   ap.add_argument("--eval-only", action="store_true", help="with --resume: only evaluate the run's exported policy")
+  ap.add_argument("--init-from", default=None,
+                  help="start a new run from an exported avoid actor (policy.pt, or a folder with it or exported/policy.pt)")
   args = ap.parse_args(argv)
+  if args.init_from and args.resume:
+    raise ValueError("--init-from starts a new run from an export; --resume continues a run: pass one")
   cfg = override_num_envs(load(TrainAvoidConfig, args.config), args.num_envs)
   rank, _, world = distributed_rank()
   device = resolve_device(rank_device(args.device))
@@ -72,7 +80,13 @@ def _main(argv=None) -> dict:
   env = AvoidEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
   runner = PPOLagrangianRunner(env, dict(cfg.train), log_dir=str(run_dir) if rank == 0 else None,
                                device=str(env.device))
-  summary = resume_and_learn(runner, args, run_dir, args.iterations or cfg.iterations, args.max_minutes)
+  total = args.iterations or cfg.iterations
+  warm = warm_start(runner, args.init_from, run_dir, min(cfg.warm_start_critic_iterations, total), args.max_minutes) \
+    if args.init_from else None
+  max_minutes = args.max_minutes
+  if max_minutes is not None and warm is not None:
+    max_minutes = max(0.0, max_minutes - warm["elapsed_s"] / 60.0)
+  summary = resume_and_learn(runner, args, run_dir, total, max_minutes)
   if rank != 0:
     return {"rank": rank, "iterations_done": summary.iterations_done}
   result = {"world_size": world,
@@ -82,6 +96,8 @@ def _main(argv=None) -> dict:
     "exported_policy": str(summary.exported_policy), "env_steps": summary.iterations_done * env.num_envs
     * int(cfg.train.get("num_steps_per_env", 0)),
   }
+  if warm is not None:
+    result["warm_start"] = warm
   curves = read_scalars(run_dir, list(CURVE_TAGS))
   if curves:
     result["training_curve"] = str(plot_curves(curves, run_dir / "training_curve.png"))
@@ -93,6 +109,28 @@ def _main(argv=None) -> dict:
 
 
 EVAL_SEED = 12345  # evaluation worlds never share the training seed
+
+
+def warm_start(runner, init_from: str, run_dir: Path, critic_iterations: int, max_minutes: float | None) -> dict:
+  """--init-from: the actor of an avoid export, then `critic_iterations` PPO updates of the fresh reward
+  and cost critics alone (they are the run's first iterations, capped by its total). Writes warm_start.json."""
+  from parkoursafe.rl.avoid_export import find_avoid_export, load_avoid_actor_from_export
+  from parkoursafe.rl.teacher_export import frozen_actor
+
+  t0 = time.monotonic()
+  export = find_avoid_export(init_from)
+  load_avoid_actor_from_export(runner.alg.actor, export)
+  if runner.is_distributed:
+    runner.alg.broadcast_parameters()
+  print(f"warm start: actor from {export}; {critic_iterations} critic-only iterations", flush=True)
+  if critic_iterations:
+    with frozen_actor(runner.alg, runner.alg.actor.parameters()):
+      runner.learn(critic_iterations, max_minutes=max_minutes)
+  info = {"export": str(export), "export_sha256": file_sha256(export), "critic_iterations": int(critic_iterations),
+          "elapsed_s": round(time.monotonic() - t0, 1)}
+  if distributed_rank()[0] == 0:
+    (run_dir / "warm_start.json").write_text(json.dumps(info, indent=2))
+  return info
 
 
 def evaluate(run_dir: Path, cfg: TrainAvoidConfig, device: str, episodes: int, tracks_config: str | None = None) -> dict:

@@ -15,6 +15,8 @@ import torch
 import yaml
 from tensordict import TensorDict
 
+from parkoursafe.config import ConfigError
+
 import testlib
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -150,14 +152,19 @@ def test_avoid_on_depth2ray_rays(tmp_path):
   path.write_text(yaml.safe_dump(cfg))
   out = tmp_path / "out"
   load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "2", "--out", str(out), "--no-videos",
-                      "--suite", "paper_tracks", "--methods", "avoid_only,reach_avoid", "--avoid-rays", "depth2ray"])
+                      "--suite", "paper_tracks", "--methods", "avoid_only,reach_avoid", "--avoid-rays", "depth2ray",
+                      "--handover-max-speed", "1.5"])
   rec = json.loads((out / "evaluation.json").read_text())
   s = rec["suites"]["paper_tracks"]
   assert s["methods"]["avoid_only"]["summary"]["episodes"] == 2 and s["methods"]["reach_avoid"]["summary"]["episodes"] == 2
   assert s["checkpoints"]["avoid"]["rays"] == "depth2ray (depth_far)" and len(s["checkpoints"]["depth2ray"]["sha256"]) == 64
   assert rec["config"]["avoid_rays"] == "depth2ray"
-  assert "Depth2Ray's rays predicted from the depth camera (the paper's deployment) (`avoid_rays: depth2ray`)" in (
-    out / "table1.md").read_text()
+  t1 = (out / "table1.md").read_text()
+  assert "Depth2Ray's rays predicted from the depth camera (the paper's deployment) (`avoid_rays: depth2ray`)" in t1
+  assert rec["config"]["handover_max_speed"] == 1.5 and "at or below 1.5 m/s of base speed" in t1
+  with pytest.raises(ConfigError, match="handover_max_speed"):
+    load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "1", "--out", str(out),
+                        "--handover-max-speed", "-1"])
 
 
 def test_avoid_policy_on_depth_replaces_only_the_rays(tmp_path):

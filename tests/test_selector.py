@@ -15,7 +15,7 @@ from parkoursafe.selector import dataset as D
 from parkoursafe.selector.config import Cell, GridConfig, grid_cells, parse_cell
 from parkoursafe.selector.features import FeatureExtractor
 from parkoursafe.selector.predictors import LSTMPredictor, MLPPredictor, make_predictor
-from parkoursafe.selector.runtime import ReachAvoidSelector, WindowBuffer, box_tops, hysteresis_rule
+from parkoursafe.selector.runtime import HandoverGate, ReachAvoidSelector, WindowBuffer, box_tops, hysteresis_rule
 from parkoursafe.selector.train import choose_threshold
 
 
@@ -197,6 +197,34 @@ def test_reach_avoid_value_from_encoded_rays():
   assert sel.reach_avoid_value(obs).tolist() == pytest.approx([1.0, -0.2], rel=1e-5)  # side rays ignored
   a = sel.act(obs)
   assert a[:, 0].tolist() == [1.0, -1.0] and sel.active.tolist() == [0, 1]
+
+
+def test_handover_gate_holds_a_fast_world_on_avoid():
+  """The gate delays only avoid -> parkour, only while the base is faster than max_speed, and never the
+  first decision after a reset."""
+  angles = np.radians([-20.0, 0.0, 20.0])
+  near, clear = torch.log2(torch.full((3, 3), 0.5)), torch.log2(torch.full((3, 3), 6.0))
+  speed = torch.zeros(3)
+  gate = HandoverGate(1.2, lambda: speed)
+  sel = ReachAvoidSelector(_Const(1.0), _Const(-1.0), angles, FeatureExtractor("ray"), safe_distance=1.0,
+                           gate=gate)
+  sel.reset(torch.ones(3, dtype=torch.bool))
+  speed[:] = 3.0
+  sel.act(TensorDict({"rays": near}, batch_size=[3]))
+  assert sel.active.tolist() == [1, 1, 1], "a switch to avoid is never delayed, at any speed"
+  speed[:] = torch.tensor([3.0, 1.2, 0.4])
+  a = sel.act(TensorDict({"rays": clear}, batch_size=[3]))  # clear ahead: reach-avoid wants parkour
+  assert sel.active.tolist() == [1, 0, 0] and a[:, 0].tolist() == [-1.0, 1.0, 1.0]
+  speed[:] = 0.5
+  sel.act(TensorDict({"rays": clear}, batch_size=[3]))
+  assert sel.active.tolist() == [0, 0, 0], "world 0 takes parkour once it is slow enough"
+  sel.act(TensorDict({"rays": near}, batch_size=[3]))
+  sel.reset(torch.tensor([True, False, False]))  # a new episode: its first decision is free
+  speed[:] = 3.0
+  sel.act(TensorDict({"rays": clear}, batch_size=[3]))
+  assert sel.active.tolist() == [0, 1, 1]
+  with pytest.raises(ValueError, match="max_speed"):
+    HandoverGate(-1.0, lambda: speed)
 
 
 def test_box_tops_of_rotated_boxes():

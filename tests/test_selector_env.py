@@ -24,7 +24,7 @@ from parkoursafe.rl.depth2ray import Depth2Ray, Depth2RayConfig, save_depth2ray
 from parkoursafe.rl.policies import AvoidPolicy
 from parkoursafe.rl.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, ParkourPolicy, StudentActor,
                                     StudentConfig)
-from parkoursafe.selector.collector import load_dataset
+from parkoursafe.selector.collector import SelectorCollector, load_dataset
 from parkoursafe.selector.features import FeatureExtractor, RefreshClock
 from parkoursafe.selector.predictors import make_predictor
 from parkoursafe.selector.runtime import OracleSelector, PolicySelector
@@ -137,6 +137,36 @@ def test_history_holds_distinct_frames_only(env, policy_files):
   w = sel.window.ordered()
   for k, s in enumerate(newest):  # the window: the last 3 distinct frames, oldest first, nothing in between
     assert torch.equal(w[:, k], rays[s]), f"window slot {k} is not the frame of observation {s}"
+
+
+class _RecordingEnv:
+  """The env as the collector sees it, keeping each step's reward and dones as env.step returned them."""
+
+  def __init__(self, env):
+    self._env, self.rewards, self.dones = env, [], []
+
+  def __getattr__(self, name):
+    return getattr(self._env, name)
+
+  def step(self, actions):
+    out = self._env.step(actions)
+    self.rewards.append(out[1].clone())
+    self.dones.append(out[2].clone())
+    return out
+
+
+def test_collector_streams_are_the_env_steps_across_chunks(env, policy_files):
+  """Every chunk's rows reach the host as they were: on a CPU device .cpu() aliases the device buffer,
+  and a chunk once came back overwritten by the next one (all chunks showed the last)."""
+  parkour = ParkourPolicy.student(policy_files["student"])
+  recording = _RecordingEnv(env)
+  steps = 17
+  rollout = SelectorCollector(recording, parkour, {"ray": FeatureExtractor("ray")}, RefreshClock(env), chunk_steps=5).run(steps)
+  assert rollout.reward.shape == (N, steps)
+  expected = torch.stack(recording.rewards, dim=1).numpy()
+  assert len(np.unique(expected[0])) > 3, "the rewards must change over the steps for this test to mean anything"
+  np.testing.assert_array_equal(rollout.reward, expected)
+  np.testing.assert_array_equal(rollout.done, torch.stack(recording.dones, dim=1).numpy())
 
 
 def test_oracle_knows_the_next_obstacle(env, policy_files):

@@ -40,3 +40,29 @@ def test_shipped_student_depth2ray_and_selector_load():
   assert Path(CKPT["selector"]).name == f"{rec['model']}_n{rec['history']}_{rec['input']}"
   assert rec["feature_dim"] == 32 and theta == theta  # the student's 32-D depth latent; theta not NaN
   assert not model.training
+
+
+def test_teacher_selector_cells_match_their_configs():
+  """configs/eval/teacher_selector.yaml's six ray cells load under the names the evaluation reports them
+  as, were collected with the shipped teacher, and their labels count a stall as a failure the way the
+  evaluation does (the collection env's stall rule is the evaluation env's)."""
+  import json
+
+  from parkoursafe.config import load
+  from parkoursafe.eval.config import load_eval_config
+  from parkoursafe.rl.checkpoint import file_sha256
+  from parkoursafe.selector.config import TrainSelectorConfig
+
+  ev = load_eval_config(ROOT / "configs" / "eval" / "teacher_selector.yaml")
+  for model in ("mlp", "lstm"):
+    for n in (10, 20, 50):
+      folder = ROOT / ev.checkpoints.selector_grid.format(model=model, n=n, input="ray")
+      net, theta, rec = load_predictor(folder / "predictor.pt")
+      assert (rec["model"], rec["history"], rec["input"], rec["feature_dim"]) == (model, n, "ray", 11)
+      assert theta == theta and not net.training
+  meta = json.loads((ROOT / "assets" / "policies" / "selector_teacher" / "dataset_metadata.json").read_text())
+  assert meta["policies"]["parkour_policy"]["sha256"] == file_sha256(ROOT / ev.checkpoints.parkour)
+  for path in (ROOT / "configs" / "train_selector.yaml", ROOT / "configs" / "train_selector_teacher_ray.yaml"):
+    task = load(TrainSelectorConfig, path).collect.env.task
+    assert (task.stall_terminate_s, task.stall_speed) == (ev.env.task.stall_terminate_s, ev.env.task.stall_speed) != (0, 0)
+  assert meta["config"]["env"]["task"]["stall_terminate_s"] == ev.env.task.stall_terminate_s

@@ -74,6 +74,47 @@ def test_train_checkpoint_export_and_exact_resume(small_config, tmp_path):
   assert policy(torch.zeros(1, 57)).shape == (1, 12)
 
 
+def test_init_from_an_export_fits_the_critics_alone_first(small_config, tmp_path):
+  """--init-from: the new run's actor is the export's; the critic-only iterations leave it bit for bit
+  (its export acts as the source does) while the critics and lambda move; PPO then changes it. An export
+  of other hidden sizes fails loudly, and --init-from with --resume is refused."""
+  mod = load_script()
+  common = ["--config", small_config, "--device", "cpu", "--run-root", tmp_path]
+  source = run(mod, *common, "--name", "source", "--iterations", 2)
+  export = Path(source["exported_policy"])
+  obs = torch.randn(16, 57)
+  want = torch.jit.load(str(export))(obs)
+  critic_only = run(mod, *common, "--name", "warm", "--init-from", export.parent.parent, "--iterations", 2)
+  assert critic_only["warm_start"]["critic_iterations"] == 2 and critic_only["total_iterations"] == 2
+  assert critic_only["iterations_done"] == 0  # the two iterations were the critics' (capped by the run's total)
+  warm_dir = Path(critic_only["run_dir"])
+  assert torch.equal(torch.jit.load(str(warm_dir / "exported" / "policy.pt"))(obs), want)
+  ckpt = torch.load(warm_dir / "model_2.pt", weights_only=False)
+  src = torch.load(Path(source["run_dir"]) / "model_2.pt", weights_only=False)
+  key = "critic_state_dict" if "critic_state_dict" in ckpt else "critic"
+  assert any(not torch.equal(ckpt[key][k], src[key][k]) for k in ckpt[key]), "the critics must be fresh and fitted"
+
+  cfg = yaml.safe_load(Path(small_config).read_text())
+  cfg["warm_start_critic_iterations"] = 1
+  one = tmp_path / "one_critic_iteration.yaml"
+  one.write_text(yaml.safe_dump(cfg))
+  tuned = run(mod, "--config", one, "--device", "cpu", "--run-root", tmp_path, "--name", "tuned",
+              "--init-from", export, "--iterations", 3)
+  assert tuned["iterations_done"] == 2 and tuned["total_iterations"] == 3
+  assert not torch.equal(torch.jit.load(str(tuned["exported_policy"]))(obs), want), "PPO must move the actor after"
+  assert (Path(tuned["run_dir"]) / "warm_start.json").is_file()
+
+  cfg["train"]["actor"]["hidden_dims"] = [16, 16]
+  other = tmp_path / "other_sizes.yaml"
+  other.write_text(yaml.safe_dump(cfg))
+  from parkoursafe.rl.checkpoint import CheckpointError
+
+  with pytest.raises(CheckpointError, match="does not fit this actor"):
+    run(mod, "--config", other, "--device", "cpu", "--run-root", tmp_path, "--name", "bad", "--init-from", export)
+  with pytest.raises(ValueError, match="--init-from"):
+    run(mod, *common, "--init-from", export, "--resume", source["run_dir"])
+
+
 def test_bad_resume_and_existing_run_fail_loudly(small_config, tmp_path):
   mod = load_script()
   with pytest.raises(FileNotFoundError):

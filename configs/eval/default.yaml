@@ -14,6 +14,7 @@ table2: true                      # every MLP/LSTM x n x input cell, on table2_s
 table2_suite: paper_tracks
 goal_radius: 0.5                  # m; reaching it ends the episode as a success
 skip_passed_waypoints: true       # the teacher's next waypoint stays ahead after a detour
+handover_max_speed: null          # m/s: avoid -> parkour only at or below this base speed (null: any speed, the paper)
 checkpoints:
   parkour: assets/policies/parkour_student/student.pt
   avoid: assets/policies/avoid/policy.pt

@@ -144,9 +144,20 @@ class PolicyCache:
 
 
 # ------------------------------------------------------------------------------------------ methods
-def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env) -> NavigationMethod:
+def handover_gate(env, max_speed: float | None):
+  """The switching methods' HandoverGate on the env's planar base speed (None: no gate)."""
+  if max_speed is None:
+    return None
+  from parkoursafe.selector.runtime import HandoverGate
+
+  return HandoverGate(max_speed, lambda: torch.linalg.vector_norm(env.base_lin_vel[:, :2], dim=1))
+
+
+def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env,
+                 handover_max_speed: float | None = None) -> NavigationMethod:
   """A method by name: parkour_only, avoid_only, selector (Table I "ours"), oracle, reach_avoid,
-  or a Table II cell ``selector/<model>_n<n>_<input>``. Raises MethodUnavailable."""
+  or a Table II cell ``selector/<model>_n<n>_<input>``. Raises MethodUnavailable. `handover_max_speed`
+  (m/s) gates every switching method's avoid -> parkour hand-over (`HandoverGate`)."""
   n, dev = env.num_envs, env.device
   if name == "parkour_only":
     return ParkourOnly(policies.get("parkour"), n, dev)
@@ -159,13 +170,14 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   from parkoursafe.selector import runtime
   from parkoursafe.selector.features import FeatureExtractor, RefreshClock
 
+  gate = handover_gate(env, handover_max_speed)
   if name == "oracle":
-    return runtime.OracleSelector(env, parkour, avoid, name=name)
+    return runtime.OracleSelector(env, parkour, avoid, name=name, gate=gate)
   if name == "reach_avoid":  # its distance check reads the rays the avoid policy acts on
     rays = FeatureExtractor("ray")
     if policies.avoid_rays == "depth2ray":
       rays = FeatureExtractor("depth_image", depth2ray=policies.get("depth2ray"), camera=env.depth_camera)
-    return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, rays, name=name)
+    return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, rays, name=name, gate=gate)
   path = checkpoint_file(selector_checkpoint(name, ckpts), "selector predictor",
                          "train it: scripts/train_selector.py (one cell, or --grid for Table II)")
   from parkoursafe.selector.train import load_predictor
@@ -177,7 +189,7 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   depth2ray = policies.get("depth2ray") if kind == "depth_image" else None
   features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera=env.depth_camera)
   policies.records[name] = {"path": str(path), **_file_record(path), "theta": theta}
-  return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name)
+  return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name, gate=gate)
 
 
 def selector_checkpoint(name: str, ckpts: CheckpointsConfig) -> str:

@@ -89,11 +89,15 @@ AVOID_RAYS = {"privileged": "the privileged 2-D ray fan",
               "depth2ray": "Depth2Ray's rays predicted from the depth camera (the paper's deployment)"}
 
 
-def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: str = "privileged") -> str:
+def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: str = "privileged",
+                    handover_max_speed: float | None = None) -> str:
+  gate = ("The switching methods hand a world from avoid back to parkour only at or below "
+          f"{handover_max_speed:g} m/s of base speed (`handover_max_speed`)." if handover_max_speed is not None else
+          "The switching methods hand over at any speed (`handover_max_speed: null`, the paper's rule).")
   lines = ["# Table I: navigation methods", "",
            "Success = goal reached (base within the goal radius) with no fall and no prolonged stall before the "
            "time limit; completion time over successful episodes. 95 % CIs: Wilson for rates, bootstrap for means.",
-           f"The avoid policy acts on {AVOID_RAYS[avoid_rays]} (`avoid_rays: {avoid_rays}`).",
+           f"The avoid policy acts on {AVOID_RAYS[avoid_rays]} (`avoid_rays: {avoid_rays}`).", gate,
            PAPER_NOTE, ""]
   head = ("| Method | Success rate | Avg. completion time (s) | Collision rate | Episode cost (Eq. 16) | "
           "Time in parkour | Switches / episode | Episodes | Paper success | Paper time |")
@@ -263,7 +267,7 @@ def write_outputs(cfg: EvalConfig, results: list[SuiteResult], methods: list[str
   paths = {"table1": out / "table1.md", "table2": out / "table2.md", "csv": out / "episodes.csv",
            "json": out / "evaluation.json", "plot": out / "success_time.png"}
   note = (f"**Partial: suite(s) {', '.join(f'`{n}`' for n in pending)} not evaluated yet.**\n\n" if pending else "")
-  paths["table1"].write_text(note + table1_markdown(results, table1_methods, cfg.avoid_rays))
+  paths["table1"].write_text(note + table1_markdown(results, table1_methods, cfg.avoid_rays, cfg.handover_max_speed))
   paths["table2"].write_text(note + table2_markdown(t2, cfg.table2_suite))
   write_episodes_csv(results, paths["csv"])
   bar_chart(results, table1_methods, paths["plot"])

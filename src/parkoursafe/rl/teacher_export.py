@@ -110,14 +110,20 @@ def export_train_cfg(config: Path) -> dict:
   return train_cfg
 
 
-@contextlib.contextmanager
 def critic_only(alg):
-  """PPO's updates inside change the critic alone: the actor's parameters (all but the history encoder,
-  which only ROA's adaptation step trains) are frozen, and the adaptive learning-rate schedule is held,
-  since a frozen actor's KL of zero would push the rate to its maximum. Everything is restored after."""
+  """PPO's updates inside change the critic alone (:func:`frozen_actor`): the teacher's actor is frozen
+  but for its history encoder, which only ROA's adaptation step trains."""
   actor = alg.roa_actor
   hist = {id(p) for p in actor.history_encoder.parameters()}
-  frozen = [p for p in actor.parameters() if id(p) not in hist and p.requires_grad]
+  return frozen_actor(alg, [p for p in actor.parameters() if id(p) not in hist])
+
+
+@contextlib.contextmanager
+def frozen_actor(alg, params):
+  """PPO's updates inside leave `params` (an actor's) unchanged, and the adaptive learning-rate schedule
+  is held, since a frozen actor's KL of zero would push the rate to its maximum. Everything is restored
+  after. For the first updates of a run warm-started from an export, whose critic starts fresh."""
+  frozen = [p for p in params if p.requires_grad]
   schedule, lr = alg.schedule, alg.learning_rate
   for p in frozen:
     p.requires_grad_(False)

@@ -98,7 +98,8 @@ class SelectorCollector:
 
   def _flush(self, t0: int, rows: int, bufs, feats, host, frames) -> None:
     """One host copy per buffer for the chunk; keeps only the new frames."""
-    cpu = {k: v[:rows].cpu().numpy() for k, v in bufs.items()}
+    # copy=True: on a CPU device .cpu() returns the buffer itself, and the next chunk would overwrite the rows
+    cpu = {k: v[:rows].to("cpu", copy=True).numpy() for k, v in bufs.items()}
     for k in host:
       host[k].append(cpu[k].T)  # (N, rows)
     refresh = cpu["refresh"].T  # (N, rows), world-major like the frames below

@@ -21,6 +21,10 @@ within one policy step). No host<->device sync in `act`.
                       closer than safe_distance ahead: a collision is imminent for a policy running straight
                       at it) switches to avoid. ABS learns V from rollouts; this is the hand-made surrogate.
                       The fan is horizontal at base height, so boxes lower than the ray plane do not count.
+
+Any of them takes a `HandoverGate`: a world on the avoid policy is handed back to the parkour policy only
+once its base moves no faster than the gate's speed (the parkour policy was trained from rest at
+0.4-1.2 m/s and falls when it takes over a robot running at the avoid policy's ~3 m/s).
 """
 
 from __future__ import annotations
@@ -65,19 +69,40 @@ class WindowBuffer:
     return self.buf.gather(1, idx[:, :, None].expand_as(self.buf))
 
 
+class HandoverGate:
+  """Holds a world on the avoid policy while its planar base speed exceeds `max_speed` (m/s).
+
+  `speed()` returns the (N,) speeds of the worlds at the observation being acted on (in evaluation the
+  simulator's base velocity; on a robot its state estimate). Only the avoid -> parkour direction is
+  gated: a switch to avoid is never delayed, and a world just reset is free (it starts at rest)."""
+
+  def __init__(self, max_speed: float, speed):
+    if not max_speed >= 0:
+      raise ValueError(f"handover max_speed must be >= 0 m/s, got {max_speed}")
+    self.max_speed, self.speed = float(max_speed), speed
+
+  def __call__(self, use_parkour: torch.Tensor, on_avoid: torch.Tensor) -> torch.Tensor:
+    too_fast = self.speed() > self.max_speed
+    return use_parkour & ~(on_avoid & too_fast)
+
+
 class SwitchingRuntime:
-  """Both policies act every step; `decide(obs) -> (N,) bool use_parkour` picks per world."""
+  """Both policies act every step; `decide(obs) -> (N,) bool use_parkour` picks per world, and the
+  optional `gate` (HandoverGate) may hold a world on avoid."""
 
   name = "switching"
 
-  def __init__(self, parkour, avoid, name: str | None = None):
+  def __init__(self, parkour, avoid, name: str | None = None, gate: HandoverGate | None = None):
     self.parkour, self.avoid = parkour, avoid
     self.name = name or self.name
+    self.gate = gate
     self.active: torch.Tensor | None = None
+    self._since_reset: torch.Tensor | None = None  # worlds not acted on since their reset
 
   def reset(self, mask: torch.Tensor) -> None:
     self.parkour.reset(mask)
     self.avoid.reset(mask)
+    self._since_reset = mask.clone() if self._since_reset is None else self._since_reset | mask
     self._on_reset(mask)
 
   @torch.no_grad()
@@ -85,6 +110,13 @@ class SwitchingRuntime:
     a_parkour = self.parkour.act(obs)  # first: the parkour policy's depth latent then encodes this observation
     a_avoid = self.avoid.act(obs)
     use_parkour = self.decide(obs)
+    if self.gate is not None and self.active is not None:
+      on_avoid = self.active == AVOID
+      if self._since_reset is not None:
+        on_avoid = on_avoid & ~self._since_reset
+      use_parkour = self.gate(use_parkour, on_avoid)
+    if self._since_reset is not None:
+      self._since_reset.zero_()
     self.active = torch.where(use_parkour, PARKOUR, AVOID)
     return torch.where(use_parkour[:, None], a_parkour, a_avoid)
 
@@ -112,8 +144,8 @@ class PolicySelector(SwitchingRuntime):
   name = "selector"
 
   def __init__(self, parkour, avoid, predictor, theta: float, features: FeatureExtractor, clock: RefreshClock,
-               hysteresis: float = 0.0, name: str | None = None):
-    super().__init__(parkour, avoid, name)
+               hysteresis: float = 0.0, name: str | None = None, gate: HandoverGate | None = None):
+    super().__init__(parkour, avoid, name, gate)
     self.predictor = predictor.eval()
     self.theta, self.hysteresis = float(theta), float(hysteresis)
     if not math.isfinite(self.theta) and self.hysteresis > 0:
@@ -125,7 +157,8 @@ class PolicySelector(SwitchingRuntime):
     self.r_hat: torch.Tensor | None = None
 
   @classmethod
-  def from_file(cls, path, parkour, avoid, env, depth2ray=None, hysteresis: float = 0.0, name: str | None = None):
+  def from_file(cls, path, parkour, avoid, env, depth2ray=None, hysteresis: float = 0.0, name: str | None = None,
+                gate: HandoverGate | None = None):
     """A selector from a trained cell's predictor.pt (its input kind, n and theta), on `env`'s frame clock."""
     from parkoursafe.selector.train import load_predictor
 
@@ -133,7 +166,7 @@ class PolicySelector(SwitchingRuntime):
     features = FeatureExtractor(record["input"], parkour=parkour if record["input"] == "depth_latent" else None,
                                 depth2ray=depth2ray, camera=getattr(env, "depth_camera", None))
     return cls(parkour, avoid, predictor, theta, features, RefreshClock(env), hysteresis,
-               name or f"selector_{record['model']}_n{record['history']}_{record['input']}")
+               name or f"selector_{record['model']}_n{record['history']}_{record['input']}", gate)
 
   def _lazy(self, x: torch.Tensor) -> None:
     if self.window is None:
@@ -174,8 +207,8 @@ class OracleSelector(SwitchingRuntime):
   name = "oracle"
 
   def __init__(self, env, parkour, avoid, climbable_height: float = 0.45, lookahead: float = 100.0,
-               name: str | None = None):
-    super().__init__(parkour, avoid, name)
+               name: str | None = None, gate: HandoverGate | None = None):
+    super().__init__(parkour, avoid, name, gate)
     self.env, self.climbable_height, self.lookahead = env, float(climbable_height), float(lookahead)
     bank = env.bank.to_torch(env.device)
     tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
@@ -206,8 +239,9 @@ class ReachAvoidSelector(SwitchingRuntime):
   name = "reach_avoid"
 
   def __init__(self, parkour, avoid, ray_angles, rays: FeatureExtractor, safe_distance: float = 1.0,
-               cone_deg: float = 25.0, hysteresis: float = 0.0, name: str | None = None):
-    super().__init__(parkour, avoid, name)
+               cone_deg: float = 25.0, hysteresis: float = 0.0, name: str | None = None,
+               gate: HandoverGate | None = None):
+    super().__init__(parkour, avoid, name, gate)
     angles = torch.as_tensor(ray_angles, dtype=torch.float32)
     self.frontal = torch.nonzero(angles.abs() <= math.radians(cone_deg) + 1e-6).squeeze(1)  # index: no mask sync
     if len(self.frontal) == 0:
