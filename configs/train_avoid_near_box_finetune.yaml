@@ -4,9 +4,11 @@
 # export with fresh critics and the final cost limit at once:
 #   python scripts/train_avoid.py --config configs/train_avoid_near_box_finetune.yaml \
 #       --init-from assets/policies/avoid --max-minutes 30 --num-envs 128
+# Not yet a working recipe: on the CPU both tries learned to stop just short of the goal, out of reach of
+# the Eq. 13 stand penalty (assets/policies/avoid/README.md, "Taking over next to a box").
 base: train_avoid_progress_std03.yaml
 iterations: 3000
-warm_start_critic_iterations: 50
+warm_start_critic_iterations: 100
 env:
   terrain:
     terrain:
@@ -14,5 +16,9 @@ env:
         x_range: [0.6, 5.2]
 train:
   algorithm:
+    # a tenth of the base's: at 1e-3 the first PPO updates after the critics' warm-up undid the export
+    # (goal reached in 86 % of the training episodes before, 33 % after, 0 % from iteration 175 on; CPU, 128 worlds)
+    learning_rate: 1.0e-4
+    schedule: fixed               # the adaptive schedule raises the rate 1.5x per calm update
     safety_cfg:
       lagrangian: {cost_limit_start: null}
