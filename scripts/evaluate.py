@@ -44,6 +44,9 @@ def parse_args(argv=None):
   ap.add_argument("--handover-max-speed", type=float, default=None,
                   help="m/s: hand a world from avoid back to parkour only at or below this base speed "
                        "(default: the config's handover_max_speed; none: the paper's ungated switch)")
+  ap.add_argument("--selector-theta", type=float, default=None,
+                  help="act on this theta for \"selector\" instead of its trained one (a closed-loop sweep; "
+                       "default: the config's selector_theta, null: the trained theta)")
   return ap.parse_args(argv)
 
 
@@ -94,6 +97,8 @@ def main(argv=None) -> dict:
   if args.handover_max_speed is not None:
     cfg = dataclasses.replace(cfg, handover_max_speed=args.handover_max_speed)
     validate(cfg, "--handover-max-speed")
+  if args.selector_theta is not None:
+    cfg = dataclasses.replace(cfg, selector_theta=args.selector_theta)
   device = resolve_device(args.device or cfg.device)
   episodes = args.episodes or (cfg.cpu_episodes if device == "cpu" else cfg.gpu_episodes)
   methods, cells = method_list(args.methods, cfg)

@@ -189,3 +189,24 @@ def test_avoid_policy_on_depth_replaces_only_the_rays(tmp_path):
   assert torch.equal(act[:, 11], avoid[:, 0]) and torch.equal(obs["avoid"], avoid)  # the rest as given, input untouched
   with pytest.raises(KeyError, match="depth_far"):
     policy.act(TensorDict({"avoid": avoid}, batch_size=[3]))
+
+
+def test_selector_theta_override_is_used_and_recorded(tmp_path):
+  """--selector-theta: "ours" acts on the given theta (a huge one: avoid at every step) and the record
+  keeps the trained one beside it; the teacher's ray selector runs with the teacher export."""
+  cfg = yaml.safe_load((ROOT / "configs" / "eval" / "default.yaml").read_text())
+  cfg["checkpoints"].update(parkour="assets/policies/parkour_teacher/policy.pt",
+                            selector="assets/policies/selector_teacher/lstm_n50_ray", avoid=str(AVOID))
+  cfg["env"]["task"].update(episode_length_s=0.6, stall_terminate_s=0.3)
+  path = tmp_path / "eval.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  out = tmp_path / "out"
+  load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "2", "--out", str(out), "--no-videos",
+                      "--suite", "paper_tracks", "--methods", "selector", "--selector-theta", "1e6"])
+  rec = json.loads((out / "evaluation.json").read_text())
+  s = rec["suites"]["paper_tracks"]
+  assert s["checkpoints"]["selector"]["theta"] == 1e6 and abs(s["checkpoints"]["selector"]["theta_trained"]) < 1
+  assert s["methods"]["selector"]["summary"]["episodes"] == 2
+  rows = [r for r in csv.DictReader(open(out / "episodes.csv"))]
+  assert rows and all(float(r["parkour_share"]) == 0.0 for r in rows), "theta 1e6 must hand every step to avoid"
+  assert rec["config"]["selector_theta"] == 1e6 and "acts on theta = 1e+06" in (out / "table1.md").read_text()

@@ -92,6 +92,9 @@ class EvalConfig:
   # m/s: the switching methods hand a world from avoid back to parkour only at or below this planar base
   # speed (selector.runtime.HandoverGate); null: no gate, the paper's rule
   handover_max_speed: float | None = bounded(None, 0.0, None)
+  # Table I "ours": act on this theta instead of the one trained with the predictor (null: the trained one);
+  # for sweeping theta in closed loop on validation tracks
+  selector_theta: float | None = None
   videos: VideoConfig = dataclasses.field(default_factory=VideoConfig)
 
 

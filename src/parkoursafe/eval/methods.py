@@ -10,6 +10,7 @@ checkpoint, a module not written yet), which the evaluation prints as "not avail
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Protocol
 
@@ -154,10 +155,11 @@ def handover_gate(env, max_speed: float | None):
 
 
 def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env,
-                 handover_max_speed: float | None = None) -> NavigationMethod:
+                 handover_max_speed: float | None = None, selector_theta: float | None = None) -> NavigationMethod:
   """A method by name: parkour_only, avoid_only, selector (Table I "ours"), oracle, reach_avoid,
   or a Table II cell ``selector/<model>_n<n>_<input>``. Raises MethodUnavailable. `handover_max_speed`
-  (m/s) gates every switching method's avoid -> parkour hand-over (`HandoverGate`)."""
+  (m/s) gates every switching method's avoid -> parkour hand-over (`HandoverGate`); `selector_theta`
+  replaces the trained theta of "selector" (the grid cells keep theirs)."""
   n, dev = env.num_envs, env.device
   if name == "parkour_only":
     return ParkourOnly(policies.get("parkour"), n, dev)
@@ -188,7 +190,13 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
     raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
   depth2ray = policies.get("depth2ray") if kind == "depth_image" else None
   features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera=env.depth_camera)
-  policies.records[name] = {"path": str(path), **_file_record(path), "theta": theta}
+  record = {"path": str(path), **_file_record(path), "theta": theta}
+  if name == "selector" and selector_theta is not None:
+    if not math.isfinite(selector_theta):
+      raise ValueError(f"selector_theta must be finite, got {selector_theta}")
+    record.update(theta=float(selector_theta), theta_trained=theta)
+    theta = float(selector_theta)
+  policies.records[name] = record
   return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name, gate=gate)
 
 

@@ -251,7 +251,7 @@ def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], epis
   result = SuiteResult(suite, num_envs, quota, {}, {}, {}, {}, env.bank, {})
   for name in methods:
     try:
-      method = build_method(name, policies, cfg.checkpoints, env, cfg.handover_max_speed)
+      method = build_method(name, policies, cfg.checkpoints, env, cfg.handover_max_speed, cfg.selector_theta)
     except MethodUnavailable as e:
       result.unavailable[name] = str(e)
       log(f"[{suite.name}] {name}: NOT AVAILABLE: {e}")

@@ -90,7 +90,7 @@ AVOID_RAYS = {"privileged": "the privileged 2-D ray fan",
 
 
 def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: str = "privileged",
-                    handover_max_speed: float | None = None) -> str:
+                    handover_max_speed: float | None = None, selector_theta: float | None = None) -> str:
   gate = ("The switching methods hand a world from avoid back to parkour only at or below "
           f"{handover_max_speed:g} m/s of base speed (`handover_max_speed`)." if handover_max_speed is not None else
           "The switching methods hand over at any speed (`handover_max_speed: null`, the paper's rule).")
@@ -98,6 +98,8 @@ def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: 
            "Success = goal reached (base within the goal radius) with no fall and no prolonged stall before the "
            "time limit; completion time over successful episodes. 95 % CIs: Wilson for rates, bootstrap for means.",
            f"The avoid policy acts on {AVOID_RAYS[avoid_rays]} (`avoid_rays: {avoid_rays}`).", gate,
+           *([f"\"Ours\" acts on theta = {selector_theta:g}, not its trained theta (`selector_theta`)."]
+             if selector_theta is not None else []),
            PAPER_NOTE, ""]
   head = ("| Method | Success rate | Avg. completion time (s) | Collision rate | Episode cost (Eq. 16) | "
           "Time in parkour | Switches / episode | Episodes | Paper success | Paper time |")
@@ -267,7 +269,8 @@ def write_outputs(cfg: EvalConfig, results: list[SuiteResult], methods: list[str
   paths = {"table1": out / "table1.md", "table2": out / "table2.md", "csv": out / "episodes.csv",
            "json": out / "evaluation.json", "plot": out / "success_time.png"}
   note = (f"**Partial: suite(s) {', '.join(f'`{n}`' for n in pending)} not evaluated yet.**\n\n" if pending else "")
-  paths["table1"].write_text(note + table1_markdown(results, table1_methods, cfg.avoid_rays, cfg.handover_max_speed))
+  paths["table1"].write_text(note + table1_markdown(results, table1_methods, cfg.avoid_rays, cfg.handover_max_speed,
+                                                           cfg.selector_theta))
   paths["table2"].write_text(note + table2_markdown(t2, cfg.table2_suite))
   write_episodes_csv(results, paths["csv"])
   bar_chart(results, table1_methods, paths["plot"])
