@@ -4,8 +4,9 @@
 # export with fresh critics and the final cost limit at once:
 #   python scripts/train_avoid.py --config configs/train_avoid_near_box_finetune.yaml \
 #       --init-from assets/policies/avoid --max-minutes 30 --num-envs 128
-# Not yet a working recipe: on the CPU both tries collapsed after ~75-150 PPO iterations, stopping short
-# of the goal (assets/policies/avoid/README.md, "Taking over next to a box").
+# Not yet a working recipe: on the CPU every try collapsed after ~25-100 PPO iterations, stopping short of
+# the goal, and so did a control on the policy's own tracks with lambda at 0 (assets/policies/avoid/README.md,
+# "Taking over next to a box"): PPO continued from the export with fresh critics is what fails.
 base: train_avoid_progress_std03.yaml
 iterations: 3000
 warm_start_critic_iterations: 100
