@@ -16,7 +16,6 @@ import argparse
 import dataclasses
 import json
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -28,8 +27,8 @@ from parkoursafe.eval.plots import plot_curves, read_scalars
 from parkoursafe.rl import PPOLagrangianRunner
 from parkoursafe.rl.checkpoint import file_sha256
 from parkoursafe.sim.simulator import resolve_device
-from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device,
-                                     resume_and_learn, run_folder, snapshot_config)
+from parkoursafe.train_common import (add_common_args, distributed_rank, minutes_left, override_num_envs, rank_device,
+                                     resume_and_learn, run_folder, snapshot_config, warm_start_from_export)
 
 CURVE_TAGS = ("Train/mean_reward", "Safety/episode_cost", "Safety/lambda", "/episode/reached_goal", "/episode/collided")
 
@@ -83,10 +82,7 @@ def _main(argv=None) -> dict:
   total = args.iterations or cfg.iterations
   warm = warm_start(runner, args.init_from, run_dir, min(cfg.warm_start_critic_iterations, total), args.max_minutes) \
     if args.init_from else None
-  max_minutes = args.max_minutes
-  if max_minutes is not None and warm is not None:
-    max_minutes = max(0.0, max_minutes - warm["elapsed_s"] / 60.0)
-  summary = resume_and_learn(runner, args, run_dir, total, max_minutes)
+  summary = resume_and_learn(runner, args, run_dir, total, minutes_left(args.max_minutes, warm))
   if rank != 0:
     return {"rank": rank, "iterations_done": summary.iterations_done}
   result = {"world_size": world,
@@ -117,20 +113,10 @@ def warm_start(runner, init_from: str, run_dir: Path, critic_iterations: int, ma
   from parkoursafe.rl.avoid_export import find_avoid_export, load_avoid_actor_from_export
   from parkoursafe.rl.teacher_export import frozen_actor
 
-  t0 = time.monotonic()
   export = find_avoid_export(init_from)
-  load_avoid_actor_from_export(runner.alg.actor, export)
-  if runner.is_distributed:
-    runner.alg.broadcast_parameters()
-  print(f"warm start: actor from {export}; {critic_iterations} critic-only iterations", flush=True)
-  if critic_iterations:
-    with frozen_actor(runner.alg, runner.alg.actor.parameters()):
-      runner.learn(critic_iterations, max_minutes=max_minutes)
-  info = {"export": str(export), "export_sha256": file_sha256(export), "critic_iterations": int(critic_iterations),
-          "elapsed_s": round(time.monotonic() - t0, 1)}
-  if distributed_rank()[0] == 0:
-    (run_dir / "warm_start.json").write_text(json.dumps(info, indent=2))
-  return info
+  return warm_start_from_export(runner, export, lambda: load_avoid_actor_from_export(runner.alg.actor, export),
+                                lambda: frozen_actor(runner.alg, runner.alg.actor.parameters()), critic_iterations,
+                                run_dir, max_minutes)
 
 
 def evaluate(run_dir: Path, cfg: TrainAvoidConfig, device: str, episodes: int, tracks_config: str | None = None) -> dict:

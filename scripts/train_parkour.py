@@ -55,8 +55,8 @@ from parkoursafe.rl.depth2ray import Depth2RayConfig
 from parkoursafe.rl.distill import DistillConfig
 from parkoursafe.rl.parkour_runner import ROARunner
 from parkoursafe.sim.simulator import resolve_device
-from parkoursafe.train_common import (add_common_args, distributed_rank, override_num_envs, rank_device,
-                                     resume_and_learn, run_folder, snapshot_config)
+from parkoursafe.train_common import (add_common_args, distributed_rank, minutes_left, override_num_envs, rank_device,
+                                     resume_and_learn, run_folder, snapshot_config, warm_start_from_export)
 
 EVAL_SEED = 12345  # evaluation worlds never share the training seed
 
@@ -104,7 +104,7 @@ def train_teacher(args) -> dict:
   runner = ROARunner(env, dict(cfg.train), log_dir=str(run_dir) if rank == 0 else None, device=str(env.device))
   warm = warm_start(runner, args, run_dir, cfg.warm_start_critic_iterations) if args.init_from else None
   summary = resume_and_learn(runner, args, run_dir, args.iterations or cfg.iterations,
-                             max_minutes=_minutes_left(args.max_minutes, warm))
+                             max_minutes=minutes_left(args.max_minutes, warm))
   if rank != 0:
     return {"rank": rank, "iterations_done": summary.iterations_done}
   result = {
@@ -131,26 +131,10 @@ def warm_start(runner, args, run_dir: Path, critic_iterations: int) -> dict:
 
   if args.resume:
     raise ValueError("--init-from starts a new run from a teacher export; --resume continues a run: pass one")
-  t0 = time.monotonic()
   export, config = find_teacher_export(args.init_from)
-  load_actor_from_export(runner.alg.roa_actor, export)
-  if runner.is_distributed:
-    runner.alg.broadcast_parameters()
-  print(f"warm start: actor from {export}; {critic_iterations} critic-only iterations", flush=True)
-  if critic_iterations:
-    with critic_only(runner.alg):
-      runner.learn(critic_iterations, max_minutes=args.max_minutes)
-  info = {"export": str(export), "export_sha256": file_sha256(export), "config": str(config),
-          "critic_iterations": int(critic_iterations), "elapsed_s": round(time.monotonic() - t0, 1)}
-  if distributed_rank()[0] == 0:
-    (run_dir / "warm_start.json").write_text(json.dumps(info, indent=2))
-  return info
-
-
-def _minutes_left(max_minutes: float | None, warm: dict | None) -> float | None:
-  if max_minutes is None or warm is None:
-    return max_minutes
-  return max(0.0, max_minutes - warm["elapsed_s"] / 60.0)
+  return warm_start_from_export(runner, export, lambda: load_actor_from_export(runner.alg.roa_actor, export),
+                                lambda: critic_only(runner.alg), critic_iterations, run_dir, args.max_minutes,
+                                config=str(config))
 
 
 def eval_env_config(env: ParkourEnvConfig, episodes: int, start_speed: float = 0.0) -> ParkourEnvConfig:

@@ -7,6 +7,7 @@ import dataclasses
 import datetime
 import json
 import os
+import time
 from pathlib import Path
 
 import yaml
@@ -96,3 +97,32 @@ def resume_and_learn(runner, args, run_dir: Path, total_iterations: int, max_min
     print(f"resumed from {ckpt} (iteration {runner.current_learning_iteration})", flush=True)
   remaining = max(0, total_iterations - runner.current_learning_iteration)
   return runner.learn(remaining, max_minutes=max_minutes)
+
+
+def warm_start_from_export(runner, export: Path, load_actor, freeze_actor, critic_iterations: int, run_dir: Path,
+                           max_minutes: float | None, **info) -> dict:
+  """--init-from: `load_actor()` copies the export's actor into the runner, then `critic_iterations` PPO
+  updates run inside `freeze_actor()` (the fresh critics alone; they are the run's first iterations).
+  Returns what was loaded and how long it took, written to warm_start.json (`info` joins it)."""
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  t0 = time.monotonic()
+  load_actor()
+  if runner.is_distributed:
+    runner.alg.broadcast_parameters()
+  print(f"warm start: actor from {export}; {critic_iterations} critic-only iterations", flush=True)
+  if critic_iterations:
+    with freeze_actor():
+      runner.learn(critic_iterations, max_minutes=max_minutes)
+  record = {"export": str(export), "export_sha256": file_sha256(export), **info,
+            "critic_iterations": int(critic_iterations), "elapsed_s": round(time.monotonic() - t0, 1)}
+  if distributed_rank()[0] == 0:
+    (run_dir / "warm_start.json").write_text(json.dumps(record, indent=2))
+  return record
+
+
+def minutes_left(max_minutes: float | None, warm: dict | None) -> float | None:
+  """The wall-clock budget left for training after a warm start took its share (None: no limit)."""
+  if max_minutes is None or warm is None:
+    return max_minutes
+  return max(0.0, max_minutes - warm["elapsed_s"] / 60.0)

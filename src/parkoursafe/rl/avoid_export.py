@@ -17,18 +17,17 @@ from pathlib import Path
 import torch
 
 from parkoursafe.rl.checkpoint import CheckpointError
-
-EXPORT_NAME = "policy.pt"
+from parkoursafe.rl.teacher_export import EXPORT_NAME, export_in_folder
 
 
 def find_avoid_export(path: str | os.PathLike) -> Path:
   """The export file: `path` itself, or ``policy.pt`` / ``exported/policy.pt`` in the folder `path`."""
   p = Path(path)
   if p.is_dir():
-    for c in (p / EXPORT_NAME, p / "exported" / EXPORT_NAME):
-      if c.is_file():
-        return c
-    raise FileNotFoundError(f"{p}: no avoid export ({EXPORT_NAME} or exported/{EXPORT_NAME}) in this folder")
+    found = export_in_folder(p)
+    if found is None:
+      raise FileNotFoundError(f"{p}: no avoid export ({EXPORT_NAME} or exported/{EXPORT_NAME}) in this folder")
+    return found
   if not p.is_file():
     raise FileNotFoundError(f"no avoid export at {p}")
   return p

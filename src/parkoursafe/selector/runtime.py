@@ -97,26 +97,26 @@ class SwitchingRuntime:
     self.name = name or self.name
     self.gate = gate
     self.active: torch.Tensor | None = None
-    self._since_reset: torch.Tensor | None = None  # worlds not acted on since their reset
+    # (N,) bool: worlds not acted on since their reset (all of them before the first act); `decide` reads it
+    # (a first decision of an episode), the gate frees them, and act clears it after
+    self._fresh: torch.Tensor | None = None
 
   def reset(self, mask: torch.Tensor) -> None:
     self.parkour.reset(mask)
     self.avoid.reset(mask)
-    self._since_reset = mask.clone() if self._since_reset is None else self._since_reset | mask
+    self._fresh = torch.ones_like(mask) if self._fresh is None else self._fresh | mask
     self._on_reset(mask)
 
   @torch.no_grad()
   def act(self, obs: TensorDict) -> torch.Tensor:
     a_parkour = self.parkour.act(obs)  # first: the parkour policy's depth latent then encodes this observation
     a_avoid = self.avoid.act(obs)
+    if self._fresh is None:
+      self._fresh = torch.ones(a_parkour.shape[0], dtype=torch.bool, device=a_parkour.device)
     use_parkour = self.decide(obs)
     if self.gate is not None and self.active is not None:
-      on_avoid = self.active == AVOID
-      if self._since_reset is not None:
-        on_avoid = on_avoid & ~self._since_reset
-      use_parkour = self.gate(use_parkour, on_avoid)
-    if self._since_reset is not None:
-      self._since_reset.zero_()
+      use_parkour = self.gate(use_parkour, (self.active == AVOID) & ~self._fresh)
+    self._fresh.zero_()
     self.active = torch.where(use_parkour, PARKOUR, AVOID)
     return torch.where(use_parkour[:, None], a_parkour, a_avoid)
 
@@ -152,8 +152,6 @@ class PolicySelector(SwitchingRuntime):
       raise ValueError("hysteresis needs a finite theta")
     self.features, self.clock = features, clock
     self.window: WindowBuffer | None = None
-    self._reset_pending: torch.Tensor | None = None
-    self._fresh: torch.Tensor | None = None
     self.r_hat: torch.Tensor | None = None
 
   @classmethod
@@ -172,26 +170,18 @@ class PolicySelector(SwitchingRuntime):
     if self.window is None:
       n = x.shape[0]
       self.window = WindowBuffer(n, self.predictor.history, x.shape[1], x.device)
-      self._reset_pending = torch.ones(n, dtype=torch.bool, device=x.device)
-      self._fresh = torch.ones(n, dtype=torch.bool, device=x.device)
       self.active = torch.full((n,), PARKOUR, dtype=torch.long, device=x.device)
 
   def _on_reset(self, mask: torch.Tensor) -> None:
     if self.window is not None:
       self.window.reset(mask)
-      self._reset_pending = self._reset_pending | mask
-      self._fresh = self._fresh | mask
 
   def decide(self, obs: TensorDict) -> torch.Tensor:
     x = self.features(obs)
     self._lazy(x)
-    refresh = self.clock.advance(self._reset_pending)
-    self._reset_pending = torch.zeros_like(self._reset_pending)
-    self.window.push(x, refresh)
+    self.window.push(x, self.clock.advance(self._fresh))  # a reset world's first frame is always new
     self.r_hat = self.predictor(self.window.ordered())
-    use = hysteresis_rule(self.r_hat, self.theta, self.hysteresis, self.active == PARKOUR, self._fresh)
-    self._fresh = torch.zeros_like(self._fresh)
-    return use
+    return hysteresis_rule(self.r_hat, self.theta, self.hysteresis, self.active == PARKOUR, self._fresh)
 
 
 def box_tops(quat: torch.Tensor, pos: torch.Tensor, half: torch.Tensor) -> torch.Tensor:
@@ -249,12 +239,7 @@ class ReachAvoidSelector(SwitchingRuntime):
     if rays.kind not in ("ray", "depth_image"):
       raise ValueError("ReachAvoidSelector needs encoded rays: a FeatureExtractor of kind 'ray' or 'depth_image'")
     self.rays, self.safe_distance, self.hysteresis = rays, float(safe_distance), float(hysteresis)
-    self._fresh: torch.Tensor | None = None
     self.value: torch.Tensor | None = None
-
-  def _on_reset(self, mask: torch.Tensor) -> None:
-    if self._fresh is not None:
-      self._fresh = self._fresh | mask
 
   def reach_avoid_value(self, obs: TensorDict) -> torch.Tensor:
     """(N,) metres of frontal clearance beyond safe_distance (< 0: switch to avoid)."""
@@ -265,10 +250,6 @@ class ReachAvoidSelector(SwitchingRuntime):
 
   def decide(self, obs: TensorDict) -> torch.Tensor:
     self.value = self.reach_avoid_value(obs)
-    n = self.value.shape[0]
-    if self._fresh is None:
-      self._fresh = torch.ones(n, dtype=torch.bool, device=self.value.device)
-      self.active = torch.full((n,), PARKOUR, dtype=torch.long, device=self.value.device)
-    use = hysteresis_rule(self.value, 0.0, self.hysteresis, self.active == PARKOUR, self._fresh)
-    self._fresh = torch.zeros_like(self._fresh)
-    return use
+    if self.active is None:
+      self.active = torch.full_like(self.value, PARKOUR, dtype=torch.long)
+    return hysteresis_rule(self.value, 0.0, self.hysteresis, self.active == PARKOUR, self._fresh)
