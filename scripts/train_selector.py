@@ -9,6 +9,8 @@ config's ``cell``) or the whole grid (``--grid``: models x histories x inputs of
 Each cell writes RUN/cells/<name>/ (checkpoint.pt, predictor.pt with theta, result.json); the run writes
 results.json / results.md (validation MSE and theta per cell), TensorBoard logs and run.json. --resume RUN
 continues unfinished cells from their checkpoints; --max-minutes stops cleanly (finished cells are kept).
+With ``closed_loop.enabled`` each trained cell's theta is then chosen in closed loop on validation tracks
+(selector/closed_loop.py): the offline theta stays in result.json as theta_offline.
 
 Under ``torchrun --nproc-per-node=G`` (pass --name or --resume; --device cpu runs the ranks over gloo): the
 collection splits collect.env.num_envs worlds across the ranks (each on its own GPU, its own seeds, its own
@@ -30,6 +32,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from parkoursafe.config import load  # noqa: E402
 from parkoursafe.rl import distributed  # noqa: E402
+from parkoursafe.selector.closed_loop import apply_closed_loop_theta  # noqa: E402
 from parkoursafe.selector.collector import collect_to_folder, load_dataset  # noqa: E402
 from parkoursafe.selector.config import TrainSelectorConfig, grid_cells, parse_cell  # noqa: E402
 from parkoursafe.selector.train import train_cell, write_results  # noqa: E402
@@ -127,8 +130,12 @@ def run(args) -> dict:
   try:
     for i, cell in enumerate(cells):
       say(f"cell {i + 1}/{len(cells)}: {cell.name}", flush=True)
-      results.append(train_cell(cell, data, cfg, run_dir / "cells" / cell.name, device=device, deadline=deadline,
-                                writer=writer, log=lambda s: say(s, flush=True)))
+      result = train_cell(cell, data, cfg, run_dir / "cells" / cell.name, device=device, deadline=deadline,
+                          writer=writer, log=lambda s: say(s, flush=True))
+      if cfg.closed_loop.enabled and rank == 0 and not (deadline is not None and time.monotonic() > deadline):
+        result = apply_closed_loop_theta(cfg.closed_loop, result, run_dir / "cells" / cell.name, device,
+                                         log=lambda s: say(s, flush=True))
+      results.append(result)
       if rank == 0:
         write_results(all_results(run_dir), run_dir, meta)  # the table covers every cell of the run folder
   finally:

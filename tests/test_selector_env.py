@@ -238,6 +238,20 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   assert "lstm | 3 | depth_latent | done" in table and "mlp | 3 | depth_image | done" in table
   predictor, theta, record = load_predictor(run / "cells" / "mlp_n3_depth_image" / "predictor.pt")
   assert record["input"] == "depth_image" and theta == pytest.approx(out2["results"][0]["theta"])
+  # with closed_loop on, a new cell's theta is chosen on validation tracks and the table shows the sweep
+  ecfg = yaml.safe_load((ROOT / "configs" / "eval" / "default.yaml").read_text())
+  ecfg["checkpoints"].update(parkour="assets/policies/parkour_teacher/policy.pt", avoid=str(AVOID))
+  ecfg["env"]["task"].update(episode_length_s=0.6, stall_terminate_s=0.3)
+  (tmp_path / "eval.yaml").write_text(yaml.safe_dump(ecfg))
+  cfg["closed_loop"] = {"enabled": True, "eval_config": str(tmp_path / "eval.yaml"), "episodes": 2,
+                        "quantiles": [0.5]}
+  path.write_text(yaml.safe_dump(cfg))
+  out3 = mod.main(common + ["--resume", str(run), "--cell", "model=mlp,n=2,input=ray"])
+  r3 = out3["results"][0]
+  assert [row["theta"] for row in r3["closed_loop"]["rows"]] == sorted({r3["theta_offline"],
+                                                                          r3["val_prediction_quantiles"][50]})
+  assert load_predictor(run / "cells" / "mlp_n2_ray" / "predictor.pt")[1] == r3["theta"]
+  assert "## mlp_n2_ray: theta in closed loop (mixed_val, 2 episodes" in (run / "results.md").read_text()
   # a cell stopped after one epoch and resumed to two equals a straight two-epoch cell, bit for bit (CPU)
   from parkoursafe.config import load
   from parkoursafe.selector.config import Cell, TrainSelectorConfig

@@ -235,9 +235,17 @@ class SuiteResult:
   seconds: dict[str, float]
 
 
-def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], episodes: int, device: str,
-                   log=print) -> SuiteResult:
-  from parkoursafe.eval.methods import PolicyCache, build_method
+@dataclasses.dataclass
+class SuiteWorlds:
+  """A suite's evaluation env and its episode quota, and the policies of the config loaded on it."""
+  env: NavigationEvalEnv
+  quota: int  # episodes per world
+  max_steps: int  # a method that has not ended quota episodes per world by then fails
+  policies: object  # methods.PolicyCache
+
+
+def suite_worlds(cfg: EvalConfig, suite: SuiteConfig, episodes: int, device: str) -> SuiteWorlds:
+  from parkoursafe.eval.methods import PolicyCache
 
   num_envs = min(episodes, cfg.max_num_envs)
   quota = math.ceil(episodes / num_envs)
@@ -246,9 +254,17 @@ def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], epis
   num_terrains = len(t.kinds) * t.num_levels * t.num_variants  # TerrainBank's size
   schedule = episode_schedule(suite.seed, num_terrains, num_envs, quota)
   env = NavigationEvalEnv(env_cfg, schedule, cfg.goal_radius, cfg.skip_passed_waypoints, device=device)
-  policies = PolicyCache(cfg.checkpoints, env, avoid_rays=cfg.avoid_rays)
   max_steps = int(math.ceil(cfg.max_steps_factor * quota * (env.max_episode_length + 1)))
-  result = SuiteResult(suite, num_envs, quota, {}, {}, {}, {}, env.bank, {})
+  return SuiteWorlds(env, quota, max_steps, PolicyCache(cfg.checkpoints, env, avoid_rays=cfg.avoid_rays))
+
+
+def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], episodes: int, device: str,
+                   log=print) -> SuiteResult:
+  from parkoursafe.eval.methods import build_method
+
+  worlds = suite_worlds(cfg, suite, episodes, device)
+  env, quota, max_steps, policies = worlds.env, worlds.quota, worlds.max_steps, worlds.policies
+  result = SuiteResult(suite, env.num_envs, quota, {}, {}, {}, {}, env.bank, {})
   for name in methods:
     try:
       method = build_method(name, policies, cfg.checkpoints, env, cfg.handover_max_speed, cfg.selector_theta)

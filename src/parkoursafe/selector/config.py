@@ -69,6 +69,29 @@ class GridConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class ClosedLoopThetaConfig:
+  """theta chosen in closed loop (selector/closed_loop.py): after a cell is trained, "ours" runs with each
+  candidate theta on validation tracks, and the theta with the most successes (then the shortest mean
+  completion time, then the lowest theta) replaces the one chosen offline on the validation samples.
+  The offline rule scores each step's label alone; in closed loop a late switch strands the avoid
+  policy in front of the box (assets/policies/selector_teacher/README.md)."""
+  enabled: bool = False
+  # the Table I evaluation config whose parkour and avoid policies, env and hand-over gate the selector
+  # drives (its selector checkpoint is replaced by the cell's)
+  eval_config: str = "configs/eval/default.yaml"
+  suite: str = "configs/eval/suites/mixed_val.yaml"  # validation tracks: never a suite of the tables
+  episodes: int = bounded(64, 1, None)
+  # candidate thetas; empty: the offline theta and the quantiles below of the validation predictions
+  thetas: tuple[float, ...] = ()
+  # theta at quantile q sends a share q of the validation steps to the avoid policy
+  quantiles: tuple[float, ...] = bounded((0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9), 0.0, 1.0)
+
+  def __post_init__(self):
+    if self.enabled and not (self.thetas or self.quantiles):
+      raise ValueError("closed_loop: give thetas or quantiles to try")
+
+
+@dataclasses.dataclass(frozen=True)
 class TrainSelectorConfig:
   seed: int = bounded(0, 0, None)
   dataset: str = ""  # dataset folder used when --dataset is not given (and --collect writes here)
@@ -78,6 +101,7 @@ class TrainSelectorConfig:
   predictor: PredictorConfig = dataclasses.field(default_factory=PredictorConfig)
   train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
   grid: GridConfig = dataclasses.field(default_factory=GridConfig)
+  closed_loop: ClosedLoopThetaConfig = dataclasses.field(default_factory=ClosedLoopThetaConfig)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -207,7 +207,9 @@ def train_cell(cell: Cell, data, cfg: TrainSelectorConfig, out_dir: Path, device
   result = {"cell": to_dict(cell), "name": cell.name, "status": status, "epochs": state["epoch"],
             "best_epoch": state["best_epoch"], "val_mse": state["best_mse"],
             "val_mse_constant": float(np.mean((cd.val["target"].cpu().numpy() - cd.target_mean) ** 2)),
-            "train_samples": n_train, "val_samples": int(len(pred)), **choice}
+            "train_samples": n_train, "val_samples": int(len(pred)), **choice,
+            # r_hat at the quantiles 0, 0.01, ..., 1 of the validation steps: candidate thetas in closed loop
+            "val_prediction_quantiles": [float(v) for v in np.quantile(pred, np.linspace(0.0, 1.0, 101))]}
   save_predictor(out_dir / "predictor.pt", model, cell, cfg.predictor, choice["theta"], result)
   (out_dir / "result.json").write_text(json.dumps(result, indent=2))
   if writer is not None:
@@ -251,13 +253,27 @@ def write_results(results: list[dict], run_dir: Path, meta: dict) -> None:
            "", f"Dataset: {meta.get('path', '?')}, {meta.get('episodes', '?')} episodes "
            f"({meta.get('val_episodes', '?')} validation), horizon m = {meta.get('horizon', '?')}.", "", head,
            "|" + "---|" * 12]
+  if any(r.get("closed_loop") for r in results):
+    lines[2:2] = ["theta*: chosen in closed loop (below); balanced accuracy and the rest are the offline theta's.", ""]
   for r in results:
     c = r["cell"]
     if r.get("epochs", 0) == 0:
       lines.append(f"| {c['model']} | {c['n']} | {c['input']} | {r['status']} | 0 |" + " - |" * 7)
       continue
     lines.append(f"| {c['model']} | {c['n']} | {c['input']} | {r['status']} | {r['epochs']} | {r['val_mse']:.3e} | "
-                 f"{r['val_mse_constant']:.3e} | {r['theta']:.4g} | {r['balanced_accuracy']:.3f} | "
+                 f"{r['val_mse_constant']:.3e} | {r['theta']:.4g}{'*' if r.get('closed_loop') else ''} | "
+                 f"{r['balanced_accuracy']:.3f} | "
                  f"{r['accuracy']:.3f} | "
                  f"{r['parkour_fraction']:.3f} | {r['train_samples']} / {r['val_samples']} |")
+  for r in results:
+    loop = r.get("closed_loop")
+    if not loop:
+      continue
+    lines += ["", f"## {r['name']}: theta in closed loop ({loop['suite']}, {loop['episodes']} episodes, gate "
+              f"{loop['handover_max_speed']} m/s); offline {r['theta_offline']:.4g}, chosen {r['theta']:.4g}", "",
+              "| theta | success [95 % CI] | completion time (s) | parkour share | switches |", "|---|---|---|---|---|"]
+    for row in loop["rows"]:
+      rate, lo, hi = row["success_rate"]
+      lines.append(f"| {row['theta']:.4g} | {100 * rate:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | "
+                   f"{row['completion_time_s'][0]:.2f} | {row['parkour_share'][0]:.2f} | {row['switches'][0]:.2f} |")
   (run_dir / "results.md").write_text("\n".join(lines) + "\n")
