@@ -66,3 +66,10 @@ def test_teacher_selector_cells_match_their_configs():
     task = load(TrainSelectorConfig, path).collect.env.task
     assert (task.stall_terminate_s, task.stall_speed) == (ev.env.task.stall_terminate_s, ev.env.task.stall_speed) != (0, 0)
   assert meta["config"]["env"]["task"]["stall_terminate_s"] == ev.env.task.stall_terminate_s
+  # the gated config's "ours" is the cell whose theta was chosen in closed loop with that same config
+  gated = load_eval_config(ROOT / "configs" / "eval" / "teacher_selector_gated.yaml")
+  _, theta, rec = load_predictor(ROOT / gated.checkpoints.selector / "predictor.pt")
+  loop = rec["metrics"]["closed_loop"]
+  assert theta == loop["theta"] == max(loop["rows"], key=lambda r: r["successes"])["theta"] != rec["metrics"]["theta_offline"]
+  assert loop["handover_max_speed"] == gated.handover_max_speed == 1.2 and loop["suite"] == "mixed_val"
+  assert loop["eval_config"] == load(TrainSelectorConfig, ROOT / "configs" / "train_selector_teacher_ray.yaml").closed_loop.eval_config

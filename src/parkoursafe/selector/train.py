@@ -274,6 +274,7 @@ def write_results(results: list[dict], run_dir: Path, meta: dict) -> None:
               "| theta | success [95 % CI] | completion time (s) | parkour share | switches |", "|---|---|---|---|---|"]
     for row in loop["rows"]:
       rate, lo, hi = row["success_rate"]
+      t = row["completion_time_s"][0]
       lines.append(f"| {row['theta']:.4g} | {100 * rate:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | "
-                   f"{row['completion_time_s'][0]:.2f} | {row['parkour_share'][0]:.2f} | {row['switches'][0]:.2f} |")
+                   f"{'-' if math.isnan(t) else f'{t:.2f}'} | {row['parkour_share'][0]:.2f} | {row['switches'][0]:.2f} |")
   (run_dir / "results.md").write_text("\n".join(lines) + "\n")
