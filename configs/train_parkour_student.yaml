@@ -46,7 +46,7 @@ env:
     speed_resample_s: 0.0
     min_base_z: -0.25             # base below the start surface by this: fell (EP: z < -0.25)
     success_bootstraps: true
-    clip_actions: 1.2             # EP
+    # clip_actions: left out, so the student takes its teacher's (train_parkour.py with_teacher_clip)
   curriculum:
     enabled: true
     max_init_level: 3

@@ -48,7 +48,10 @@ env:
     speed_resample_s: 0.0
     min_base_z: -0.25             # base below the start surface by this: fell (EP: z < -0.25)
     success_bootstraps: true
-    clip_actions: 1.2             # EP
+    # EP clips at 1.2 rad of joint offset: clip_actions / action_scale = 1.2 / 0.25 = 4.8 action units
+    # (legged_robot.py step). A clip of 1.2 units (0.3 rad) lets a foot rise 5-6 cm at most
+    # (tests/test_parkour_env.py::test_parkour_action_clip_lets_a_foot_clear_ep_obstacles)
+    clip_actions: 4.8
   curriculum:
     enabled: true
     max_init_level: 3
@@ -94,15 +97,15 @@ train:
     hidden_dims: [512, 256, 128]
     activation: elu
     # Not in EP. Without these, a run of 1564 iterations (19 H100-min) ended with action means of
-    # |mu| ~ 30 (99.5 % past the 1.2 clip) and a std of 10-17: bang-bang, 28 % of waypoints, no
-    # skill past flat ground. Past the clip PPO's surrogate ignores the means, and the entropy
-    # bonus grows the std unopposed. The bound loss (rl/roa.py action_bound_loss) keeps the means
-    # inside the clip (CPU A/B: 1.1 % saturated means at iteration 72 against 15.5 % without it),
-    # but it did not slow the std's growth there. So the std starts at 0.5 (EP: 1.0) and cannot pass
-    # 0.6; rsl-rl clamps it, and a clamped std stays at the ceiling.
-    action_bound: 1.2             # = env.parkour.clip_actions (checked)
+    # |mu| ~ 30 (99.5 % past the clip) and a std of 10-17: bang-bang, 28 % of waypoints, no skill past
+    # flat ground. That run clipped at 1.2 action units (0.3 rad), a quarter of EP's range, so PPO kept
+    # pushing the means out for joint offsets the clip would not pass, and past the clip the surrogate
+    # ignores them while the entropy bonus grows the std unopposed. The bound loss (rl/roa.py
+    # action_bound_loss) keeps the means inside the clip, and the std starts at 0.5 (EP: 1.0) and cannot
+    # pass 1.0 (rsl-rl clamps it). With EP's clip both should rarely bind.
+    action_bound: 4.8             # = env.parkour.clip_actions (checked)
     action_bound_coef: 1.0
-    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.5, std_range: [0.05, 0.6]}
+    distribution_cfg: {class_name: GaussianDistribution, init_std: 0.5, std_range: [0.05, 1.0]}
   critic:
     class_name: MLPModel
     hidden_dims: [512, 256, 128]

@@ -204,6 +204,23 @@ class TrainParkourStudentConfig:
   distill: DistillConfig = dataclasses.field(default_factory=DistillConfig)
 
 
+def with_teacher_clip(cfg: TrainParkourStudentConfig, config_path, teacher_path) -> TrainParkourStudentConfig:
+  """The student acts, and learns its labels, through its teacher's action clip: a student config that
+  leaves env.parkour.clip_actions out takes the teacher's (rl/teacher_export.py teacher_action_clip);
+  one that sets another value fails, naming the key and the file."""
+  from parkoursafe.config import ConfigError, read_merged_yaml
+  from parkoursafe.rl.teacher_export import teacher_action_clip, teacher_run_config
+
+  clip = teacher_action_clip(teacher_run_config(teacher_path))
+  given = ((read_merged_yaml(config_path)[0].get("env") or {}).get("parkour") or {}).get("clip_actions")
+  if given is not None and float(given) != clip:
+    raise ConfigError(str(config_path), "env.parkour.clip_actions",
+                      f"{given} differs from the clip {clip} the teacher {teacher_path} trained with; leave it out "
+                      "to take the teacher's")
+  parkour = dataclasses.replace(cfg.env.parkour, clip_actions=clip)
+  return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, parkour=parkour))
+
+
 def train_student(args) -> dict:
   from parkoursafe.rl.distill import DistillRunner, load_teacher
   from parkoursafe.rl.student import load_student_checkpoint
@@ -223,6 +240,7 @@ def train_student(args) -> dict:
     teacher_path = load_student_checkpoint(ckpt, map_location="cpu")["teacher"].get("path")
   if teacher_path is None:
     raise ValueError("--phase student needs --teacher TEACHER_RUN_OR_CHECKPOINT")
+  cfg = with_teacher_clip(cfg, args.config, teacher_path)
   if args.eval_only:
     if not args.resume:
       raise ValueError("--eval-only needs --resume RUN")

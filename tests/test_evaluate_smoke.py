@@ -35,6 +35,8 @@ def teacher_export(path: Path) -> Path:
   actor = ROAActor(obs, {"actor": ["proprio", "scan", "priv", "history"]}, "actor", 12, hidden_dims=(32, 32),
                    scan_encoder_dims=(16, 8), distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0})
   torch.jit.script(actor.as_jit()).save(str(path))
+  # an export sits beside its run's config, which gives its runtime the clip it trained under
+  (path.parent / "config.yaml").write_text("env: {parkour: {clip_actions: 4.8}}\n")
   return path
 
 
@@ -165,6 +167,29 @@ def test_avoid_on_depth2ray_rays(tmp_path):
   with pytest.raises(ConfigError, match="handover_max_speed"):
     load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "1", "--out", str(out),
                         "--handover-max-speed", "-1"])
+
+
+def test_an_episode_count_off_whole_worlds_keeps_the_first_in_schedule_order(tmp_path):
+  """5 episodes on at most 2 worlds: each world runs 3, and the first 5 in schedule order (episode
+  e = slot * 2 + world) are kept, whichever world finishes first; the tables and the record say 5."""
+  cfg = yaml.safe_load((ROOT / "configs" / "eval" / "default.yaml").read_text())
+  cfg["checkpoints"].update(parkour=str(teacher_export(tmp_path / "teacher.pt")), avoid=str(AVOID))
+  cfg["env"]["task"].update(episode_length_s=0.4, stall_terminate_s=0.2)
+  cfg["max_num_envs"] = 2
+  path = tmp_path / "eval.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  out = tmp_path / "out"
+  load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "5", "--out", str(out), "--no-videos",
+                      "--suite", "paper_tracks", "--methods", "parkour_only"])
+  rec = json.loads((out / "evaluation.json").read_text())["suites"]["paper_tracks"]
+  assert rec["episodes"] == 5 and rec["num_envs"] == 2 and rec["episodes_per_world"] == 3
+  assert rec["methods"]["parkour_only"]["summary"]["episodes"] == 5
+  assert "5 episodes (the first 5 in schedule order of 2 worlds x 3 episodes each)" in (out / "table1.md").read_text()
+  import csv
+
+  rows = list(csv.DictReader((out / "episodes.csv").read_text().splitlines()))
+  assert [(int(r["episode"]), int(r["slot"]), int(r["world"])) for r in rows] == [(0, 0, 0), (1, 0, 1), (2, 1, 0),
+                                                                                (3, 1, 1), (4, 2, 0)]
 
 
 def test_avoid_policy_on_depth_replaces_only_the_rays(tmp_path):

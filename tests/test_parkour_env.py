@@ -24,6 +24,7 @@ from parkoursafe.envs.parkour import (
   evaluate_teacher,
 )
 from parkoursafe.terrain.config import TerrainBankConfig, TerrainConfig
+from testlib import ROOT
 
 t = lambda *v: torch.tensor(v, dtype=torch.float32)  # noqa: E731
 N = 4
@@ -355,3 +356,51 @@ def test_state_dict_resumes_bit_exactly():
     assert torch.equal(ra, rb) and torch.equal(da, db)
   assert torch.equal(a.curriculum.level, b.curriculum.level) and torch.equal(a.wp_idx, b.wp_idx)
   assert torch.equal(a._body_mass, b._body_mass)
+
+
+def _max_foot_lift(clip_rad: float) -> list[float]:
+  """Per leg, how high MuJoCo's kinematics of our A1 (trunk held, joint targets reached exactly, joint
+  limits kept) lifts the foot over its height at the default pose, with thigh and calf offsets within
+  +-clip_rad."""
+  import itertools
+
+  import mujoco
+  import numpy as np
+
+  from parkoursafe.robot.a1 import RobotConfig, build_a1_spec, default_joint_pos
+
+  m = build_a1_spec(RobotConfig()).compile()
+  d = mujoco.MjData(m)
+  q0 = default_joint_pos(RobotConfig())
+  lo, hi = m.jnt_range[1:, 0], m.jnt_range[1:, 1]
+  feet = [m.body(f"{leg}_foot").id for leg in ("FR", "FL", "RR", "RL")]
+
+  def foot_z(q):
+    d.qpos[:] = 0.0
+    d.qpos[3] = 1.0
+    d.qpos[7:] = np.clip(q, lo, hi)
+    mujoco.mj_kinematics(m, d)
+    return d.xpos[feet, 2].copy()
+
+  z0 = foot_z(q0)
+  best = [0.0] * 4
+  for leg in range(4):
+    for dt, dc in itertools.product(np.linspace(-clip_rad, clip_rad, 25), repeat=2):
+      q = q0.copy()
+      q[3 * leg + 1] += dt
+      q[3 * leg + 2] += dc
+      best[leg] = max(best[leg], float(foot_z(q)[leg] - z0[leg]))
+  return best
+
+
+def test_parkour_action_clip_lets_a_foot_clear_ep_obstacles():
+  # The teacher config's clip, in radians of joint offset, is Extreme Parkour's 1.2 and lifts every foot
+  # by 0.3 m or more. The clip of 1.2 action units (0.3 rad) that the teachers shipped before 2026-12-18
+  # trained with lifts a foot by 6 cm at most: they stalled in front of 6-10 cm hurdles.
+  import yaml
+
+  cfg = yaml.safe_load((ROOT / "configs" / "train_parkour_teacher.yaml").read_text())["env"]
+  clip_rad = cfg["parkour"]["clip_actions"] * cfg["sim"]["pd"]["action_scale"]
+  assert clip_rad == pytest.approx(1.2)
+  assert min(_max_foot_lift(clip_rad)) > 0.29
+  assert max(_max_foot_lift(1.2 * 0.25)) < 0.065

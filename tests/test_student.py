@@ -173,6 +173,7 @@ def test_teacher_fallback_has_no_depth_latent(tmp_path):
   lin = torch.nn.Linear(53 + 3, 12)
   path = tmp_path / "policy.pt"
   torch.jit.script(lin).save(str(path))
+  (tmp_path / "config.yaml").write_text("train: {}\n")  # a teacher export sits beside its run's config
   policy = ParkourPolicy.load(path, teacher_groups=("proprio", "lin_vel"))
   assert not policy.is_student
   out = policy.act({"proprio": torch.zeros(2, 53), "lin_vel": torch.zeros(2, 3)})
@@ -243,8 +244,11 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   b = torch.load(Path(half["run_dir"]) / "model_3.pt", weights_only=True)
   for key in ("student_state_dict", "optimizer_state_dict", "hidden", "env_state", "rng_state", "iter", "tot_steps"):
     assert_identical(a[key], b[key], key)
-  # the checkpoint's runtime equals the export
+  # the checkpoint's runtime equals the export, and it clips as the teacher trained (inherited by the student)
+  teacher_clip = yaml.safe_load((configs / "teacher.yaml").read_text())["env"]["parkour"]["clip_actions"]
+  assert a["action_clip"] == teacher_clip == 4.8
   policy = ParkourPolicy.load(run_dir)
+  assert policy.clip_actions == teacher_clip
   x = {"proprio": torch.randn(2, 53), "depth": torch.rand(2, 16, 24) - 0.5}
   assert torch.allclose(policy.act(x), stud(x["depth"], x["proprio"], torch.zeros(2, 16))[0], atol=1e-6)
   # the deployable copy: no optimizer/env/RNG state, same policy
@@ -253,6 +257,14 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   assert "optimizer_state_dict" not in torch.load(slim, weights_only=True)
   assert slim.stat().st_size < (run_dir / "model_3.pt").stat().st_size / 2
   assert torch.allclose(ParkourPolicy.load(slim).act(x), ParkourPolicy.load(run_dir).act(x))  # both fresh: same first step
+  assert ParkourPolicy.load(slim).clip_actions == teacher_clip
+  # a student config that sets another clip than its teacher's fails, naming the key and the file
+  other = yaml.safe_load((configs / "student.yaml").read_text())
+  other["env"]["parkour"]["clip_actions"] = 1.2
+  (tmp_path / "clip12.yaml").write_text(yaml.safe_dump(other))
+  with pytest.raises(ValueError, match=r"clip12.yaml: key 'env.parkour.clip_actions': 1.2 differs from the clip 4.8"):
+    run("--phase", "student", "--config", tmp_path / "clip12.yaml", "--device", "cpu", "--run-root", tmp_path,
+        "--teacher", teacher["run_dir"], "--name", "clip12", "--iterations", 1)
 
   res = run(*common, "--resume", run_dir, "--eval-only", "--eval-episodes", 4)
   assert res["student"]["episodes"] == 4 and res["teacher"]["episodes"] == 4
@@ -279,19 +291,37 @@ def test_student_needs_a_teacher_and_depth(configs, tmp_path):
 
 
 def test_parkour_runtime_clips_its_actions_as_its_training_env(tmp_path):
-  # the runtime, not the env, clips: an evaluation env hosts the unclipped avoid policy as well
+  # the runtime, not the env, clips (an evaluation env hosts the unclipped avoid policy as well), at the clip
+  # the policy trained with: a teacher's from its run's config.yaml, a student's from its checkpoint
   from parkoursafe.envs.parkour import ParkourTaskConfig
-  from parkoursafe.rl.student import PARKOUR_CLIP_ACTIONS
+  from parkoursafe.rl.student import LEGACY_STUDENT_ACTION_CLIP, student_action_clip
 
-  assert PARKOUR_CLIP_ACTIONS == ParkourTaskConfig().clip_actions
   lin = torch.nn.Linear(4, 12)
   with torch.no_grad():
     lin.weight.zero_()
     lin.bias.copy_(torch.linspace(-3.0, 3.0, 12))
-  path = tmp_path / "policy.pt"
-  torch.jit.script(lin).save(str(path))
   obs = {"proprio": torch.zeros(2, 4)}
-  clipped = ParkourPolicy.load(path, teacher_groups=("proprio",)).act(obs)
-  assert torch.allclose(clipped[0], torch.linspace(-3.0, 3.0, 12).clamp(-1.2, 1.2))
-  raw = ParkourPolicy(teacher=torch.jit.load(str(path)), teacher_groups=["proprio"], clip_actions=None).act(obs)
+  for folder, config, clip in (("legacy", {"env": {"parkour": {"clip_actions": 1.2}}}, 1.2),
+                               ("two", {"env": {"parkour": {"clip_actions": 2.0}}}, 2.0),
+                               ("default", {"train": {}}, ParkourTaskConfig().clip_actions)):
+    (tmp_path / folder).mkdir()
+    path = tmp_path / folder / "policy.pt"
+    torch.jit.script(lin).save(str(path))
+    (tmp_path / folder / "config.yaml").write_text(yaml.safe_dump(config))
+    policy = ParkourPolicy.load(path, teacher_groups=("proprio",))
+    assert policy.clip_actions == clip
+    assert torch.allclose(policy.act(obs)[0], torch.linspace(-3.0, 3.0, 12).clamp(-clip, clip))
+  assert ParkourTaskConfig().clip_actions == 4.8  # Extreme Parkour's 1.2 rad at action_scale 0.25
+  (tmp_path / "bare").mkdir()
+  torch.jit.script(lin).save(str(tmp_path / "bare" / "policy.pt"))
+  with pytest.raises(FileNotFoundError, match="config.yaml"):
+    ParkourPolicy.load(tmp_path / "bare" / "policy.pt", teacher_groups=("proprio",))
+  (tmp_path / "bad").mkdir()
+  torch.jit.script(lin).save(str(tmp_path / "bad" / "policy.pt"))
+  (tmp_path / "bad" / "config.yaml").write_text(yaml.safe_dump({"env": {"parkour": {"clip_actions": "wide"}}}))
+  with pytest.raises(ValueError, match=r"bad/config.yaml: key 'env.parkour.clip_actions'"):
+    ParkourPolicy.load(tmp_path / "bad" / "policy.pt", teacher_groups=("proprio",))
+  # students written before the clip was recorded all trained under the old 1.2
+  assert student_action_clip({}) == LEGACY_STUDENT_ACTION_CLIP == 1.2 and student_action_clip({"action_clip": 4.8}) == 4.8
+  raw = ParkourPolicy(teacher=torch.jit.load(str(tmp_path / "two" / "policy.pt")), teacher_groups=["proprio"]).act(obs)
   assert raw.abs().max() == pytest.approx(3.0)

@@ -121,7 +121,7 @@ def test_action_bound_must_match_the_env_clip(small_config, tmp_path):
   cfg["env"]["parkour"]["clip_actions"] = 2.0
   bad = tmp_path / "bad.yaml"
   bad.write_text(yaml.safe_dump(cfg))
-  with pytest.raises(ValueError, match=r"bad.yaml: train.actor.action_bound = 1.2 must equal env.parkour.clip_actions = 2.0"):
+  with pytest.raises(ValueError, match=r"bad.yaml: train.actor.action_bound = 4.8 must equal env.parkour.clip_actions = 2.0"):
     run(mod, "--phase", "teacher", "--config", bad, "--device", "cpu", "--run-root", tmp_path, "--iterations", 1)
 
 

@@ -101,7 +101,10 @@ class ParkourTaskConfig:
   start_speed_fraction: float = bounded(1.0, 0.0, 1.0)  # share of episodes that start at speed
   min_base_z: float = bounded(-0.25, None, None)  # terminate when the base is this far below the start surface
   success_bootstraps: bool = True  # success is a time-out (bootstrapped), not a failure termination
-  clip_actions: float = bounded(1.2, 0.0, None)  # Extreme Parkour clips actions at 1.2
+  # |a| clip in action units. Extreme Parkour clips at 1.2 rad of joint offset, i.e. at
+  # normalization.clip_actions / action_scale = 1.2 / 0.25 = 4.8 (its legged_robot.py step). A clip of
+  # 1.2 units (0.3 rad) lets a foot rise 5-6 cm at most: the teachers shipped before 2026-12-18 had it.
+  clip_actions: float = bounded(4.8, 0.0, None)
 
   def __post_init__(self):
     if self.speed_range[0] > self.speed_range[1]:

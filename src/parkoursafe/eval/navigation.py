@@ -16,7 +16,8 @@ policy and the selectors all get their inputs) with what an evaluation needs on 
 
 `run_method` rolls one method out until each world has finished its quota of episodes (the first
 ceil(E / N) of every world: a fixed quota per world keeps short, failed episodes from being
-over-represented) and returns per-episode records; `evaluate` runs every suite and method.
+over-represented) and returns the per-episode records of the first E in schedule order (episode
+e = slot * N + world); `evaluate` runs every suite and method.
 """
 
 from __future__ import annotations
@@ -176,8 +177,10 @@ class TrajectoryRecorder:
 
 @torch.no_grad()  # not inference_mode: the env updates its buffers in place between steps
 def run_method(env: NavigationEvalEnv, method: NavigationMethod, quota: int, max_steps: int,
-               recorder: TrajectoryRecorder | None = None) -> dict[str, np.ndarray]:
-  """Per-episode records of `method`: the first `quota` episodes of every world (N * quota)."""
+               recorder: TrajectoryRecorder | None = None, episodes: int | None = None) -> dict[str, np.ndarray]:
+  """Per-episode records of `method`: the first `quota` episodes of every world (N * quota), then, with
+  `episodes`, the first `episodes` of those in schedule order (episode e = slot * N + world). The cut is
+  by index, never by when an episode ends, so it keeps the draw unbiased."""
   n = env.num_envs
   obs = env.restart()
   everyone = torch.ones(n, dtype=torch.bool, device=env.device)
@@ -211,6 +214,10 @@ def run_method(env: NavigationEvalEnv, method: NavigationMethod, quota: int, max
   order = np.lexsort((ep["world"], ep["slot"]))  # episode e = slot * N + world
   ep = {k: v[order] for k, v in ep.items()}
   ep["episode"] = ep["slot"] * n + ep["world"]
+  if episodes is not None:
+    if not 0 < episodes <= n * quota:
+      raise ValueError(f"episodes = {episodes}: expected 1..{n * quota} (worlds x quota)")
+    ep = {k: v[:episodes] for k, v in ep.items()}
   ep["outcome"] = outcome_of(ep["success"].astype(bool), ep["fell"].astype(bool), ep["stalled"].astype(bool))
   return ep
 
@@ -227,21 +234,23 @@ class SuiteResult:
   suite: SuiteConfig
   num_envs: int
   quota: int
-  episodes: dict[str, dict[str, np.ndarray]]  # method -> records
+  episodes: dict[str, dict[str, np.ndarray]]  # method -> records (the first num_episodes of num_envs x quota)
   unavailable: dict[str, str]  # method -> why
   checkpoints: dict[str, dict]
   trajectories: dict[str, list[dict]]  # method -> recorded first episodes
   bank: object
   seconds: dict[str, float]
+  num_episodes: int = 0  # per method: the count asked for
 
 
 @dataclasses.dataclass
 class SuiteWorlds:
   """A suite's evaluation env and its episode quota, and the policies of the config loaded on it."""
   env: NavigationEvalEnv
-  quota: int  # episodes per world
+  quota: int  # episodes per world: ceil(episodes / worlds)
   max_steps: int  # a method that has not ended quota episodes per world by then fails
   policies: object  # methods.PolicyCache
+  episodes: int  # per method: the first `episodes` of worlds x quota count (run_method)
 
 
 def suite_worlds(cfg: EvalConfig, suite: SuiteConfig, episodes: int, device: str) -> SuiteWorlds:
@@ -255,7 +264,7 @@ def suite_worlds(cfg: EvalConfig, suite: SuiteConfig, episodes: int, device: str
   schedule = episode_schedule(suite.seed, num_terrains, num_envs, quota)
   env = NavigationEvalEnv(env_cfg, schedule, cfg.goal_radius, cfg.skip_passed_waypoints, device=device)
   max_steps = int(math.ceil(cfg.max_steps_factor * quota * (env.max_episode_length + 1)))
-  return SuiteWorlds(env, quota, max_steps, PolicyCache(cfg.checkpoints, env, avoid_rays=cfg.avoid_rays))
+  return SuiteWorlds(env, quota, max_steps, PolicyCache(cfg.checkpoints, env, avoid_rays=cfg.avoid_rays), episodes)
 
 
 def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], episodes: int, device: str,
@@ -264,7 +273,7 @@ def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], epis
 
   worlds = suite_worlds(cfg, suite, episodes, device)
   env, quota, max_steps, policies = worlds.env, worlds.quota, worlds.max_steps, worlds.policies
-  result = SuiteResult(suite, env.num_envs, quota, {}, {}, {}, {}, env.bank, {})
+  result = SuiteResult(suite, env.num_envs, quota, {}, {}, {}, {}, env.bank, {}, worlds.episodes)
   for name in methods:
     try:
       method = build_method(name, policies, cfg.checkpoints, env, cfg.handover_max_speed, cfg.selector_theta)
@@ -276,7 +285,7 @@ def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], epis
     recorder = (TrajectoryRecorder(env, v.worlds, v.frame_every, env.max_episode_length + 1)
                 if v.enabled and name in v.methods else None)
     t0 = time.perf_counter()
-    ep = run_method(env, method, quota, max_steps, recorder)
+    ep = run_method(env, method, quota, max_steps, recorder, worlds.episodes)
     result.seconds[name] = time.perf_counter() - t0
     result.episodes[name] = ep
     if recorder is not None:

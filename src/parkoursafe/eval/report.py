@@ -106,7 +106,7 @@ def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: 
   for r in results:
     s = summaries(r)
     lines += [f"## Suite `{r.suite.name}`", "", r.suite.description or "", "",
-              f"{r.num_envs} worlds x {r.quota} episode(s) each per method, schedule seed {r.suite.seed}.", "",
+              f"{episode_count_text(r)} per method, schedule seed {r.suite.seed}.", "",
               head, "|" + " --- |" * 10]
     for name in methods:
       paper = PAPER_TABLE1.get(name)
@@ -132,7 +132,7 @@ def table2_markdown(result: SuiteResult | None, suite_name: str) -> str:
   if result is None:
     return "\n".join(lines + [f"Suite `{suite_name}` was not evaluated, so no cell was run.", ""]) + "\n"
   s = summaries(result)
-  lines += [f"Suite `{result.suite.name}`: {result.num_envs} worlds x {result.quota} episode(s) per cell.", "",
+  lines += [f"Suite `{result.suite.name}`: {episode_count_text(result)} per cell.", "",
             "| Model | History | " + " | ".join(INPUT_LABELS[i] for i in GRID_INPUTS) + " |", "|" + " --- |" * 5]
   reasons: dict[str, list[str]] = {}
   for model in GRID_MODELS:
@@ -198,13 +198,23 @@ def device_record(device: str) -> dict:
   return rec
 
 
+def episode_count_text(r) -> str:
+  """How many episodes a method ran: whole worlds, or the first E of them in schedule order."""
+  full = r.num_envs * r.quota
+  if not r.num_episodes or r.num_episodes == full:
+    return f"{r.num_envs} worlds x {r.quota} episode(s) each"
+  return (f"{r.num_episodes} episodes (the first {r.num_episodes} in schedule order of {r.num_envs} worlds x {r.quota} "
+          "episodes each)")
+
+
 def json_record(cfg: EvalConfig, results: list[SuiteResult], methods: list[str], device: str, episodes: int,
                 videos: list[dict], renderer: str | None) -> dict:
   suites = {}
   for r in results:
     s = summaries(r)
     suites[r.suite.name] = {
-      "seed": r.suite.seed, "num_envs": r.num_envs, "episodes_per_world": r.quota, "terrain": to_dict(r.suite.terrain),
+      "seed": r.suite.seed, "num_envs": r.num_envs, "episodes_per_world": r.quota,
+      "episodes": r.num_episodes or r.num_envs * r.quota, "terrain": to_dict(r.suite.terrain),
       "methods": {name: {"summary": s[name], "by_level": by_level(r, name), "seconds": r.seconds[name]} for name in s},
       "not_available": r.unavailable, "checkpoints": r.checkpoints}
   return _nan_to_none({

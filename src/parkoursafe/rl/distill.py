@@ -259,6 +259,7 @@ class DistillRunner:
       "student_cfg": to_dict(self.cfg.student), "student_state_dict": self.actor.state_dict(),
       "optimizer_state_dict": self.optimizer.state_dict(), "hidden": self.hidden.detach().clone(),
       "distill_cfg": to_dict(self.cfg), "teacher": dict(self.teacher_info), "num_envs": int(self.env.num_envs),
+      "action_clip": self.label_clip,
       "env_state": self.env.state_dict(), "rng_state": capture_rng_state(),
     }
 
@@ -272,6 +273,9 @@ class DistillRunner:
     for k in ("optimizer_state_dict", "hidden", "env_state", "rng_state", "iter"):
       if k not in data:
         raise CheckpointError(f"checkpoint {path} is not resumable: missing '{k}'")
+    if "action_clip" in data and float(data["action_clip"]) != self.label_clip:
+      raise CheckpointError(f"checkpoint {path} trained under the action clip {data['action_clip']}, this env clips at "
+                            f"{self.label_clip}")
     if from_dict(StudentConfig, data["student_cfg"], str(path)) != self.cfg.student:
       raise CheckpointError(f"checkpoint {path} was written with another student config: {data['student_cfg']}")
     if int(data["num_envs"]) != self.env.num_envs:

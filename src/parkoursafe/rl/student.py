@@ -135,7 +135,8 @@ def load_student_checkpoint(path: str | os.PathLike, map_location=None) -> dict:
                          map_location)
 
 
-DEPLOY_KEYS = ("format", "format_version", "iter", "tot_steps", "student_cfg", "student_state_dict", "distill_cfg", "teacher")
+DEPLOY_KEYS = ("format", "format_version", "iter", "tot_steps", "student_cfg", "student_state_dict", "distill_cfg", "teacher",
+               "action_clip")
 
 
 def save_deployable_student(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
@@ -175,10 +176,17 @@ def export_student(actor: StudentActor, folder: str | os.PathLike) -> dict[str, 
 
 
 # ------------------------------------------------------------------------------------------ runtime
-# The clip of the parkour training env (ParkourTaskConfig.clip_actions, Extreme Parkour's 1.2). The runtime
-# applies it itself: an env that hosts several policies (evaluation, selector) must not clip them all
-# alike -- the avoid policy trains unclipped, and a quarter of its action components exceed 1.2.
-PARKOUR_CLIP_ACTIONS = 1.2
+# Every policy clips its actions as its training env did (ParkourTaskConfig.clip_actions), and the runtime
+# applies that clip itself: an env that hosts several policies (evaluation, selector) must not clip them
+# all alike -- the avoid policy trains unclipped. A teacher's clip is in its run's config.yaml, a
+# student's in its checkpoint ("action_clip"). Student checkpoints written before that key existed all
+# trained under the old 1.2 clip.
+LEGACY_STUDENT_ACTION_CLIP = 1.2
+
+
+def student_action_clip(data: dict) -> float:
+  """The action clip a student checkpoint (its dict) trained under."""
+  return float(data.get("action_clip", LEGACY_STUDENT_ACTION_CLIP))
 
 
 class ParkourPolicy:
@@ -192,11 +200,12 @@ class ParkourPolicy:
   Teacher fallback (``ParkourPolicy.teacher(path, obs_groups)``): a TorchScript teacher export fed the
   concatenated groups; it has no depth latent, so ``depth_latent`` and ``latent_dim`` raise.
 
-  Actions are clipped to +-``clip_actions`` (None: not clipped), as the parkour training env does.
+  Actions are clipped to +-``clip_actions`` (None: not clipped). ``load``, ``student`` and ``teacher``
+  take it from the policy's own training (see LEGACY_STUDENT_ACTION_CLIP above).
   """
 
   def __init__(self, actor: StudentActor | None = None, teacher=None, teacher_groups=None, device="cpu",
-               clip_actions: float | None = PARKOUR_CLIP_ACTIONS):
+               clip_actions: float | None = None):
     self.device = torch.device(device)
     self.clip_actions = clip_actions
     self.actor, self._teacher, self._teacher_groups = actor, teacher, list(teacher_groups or [])
@@ -225,7 +234,8 @@ class ParkourPolicy:
 
   @classmethod
   def student(cls, path, device="cpu"):
-    return cls(actor=student_from_checkpoint(load_student_checkpoint(path, map_location=device), device), device=device)
+    data = load_student_checkpoint(path, map_location=device)
+    return cls(actor=student_from_checkpoint(data, device), device=device, clip_actions=student_action_clip(data))
 
   @classmethod
   def teacher(cls, path, obs_groups=("proprio", "scan", "priv", "history"), device="cpu"):
@@ -234,7 +244,10 @@ class ParkourPolicy:
     except Exception as e:
       raise CheckpointError(f"{path} is neither a student checkpoint nor a TorchScript teacher export "
                             f"[{type(e).__name__}]") from e
-    return cls(teacher=module.eval(), teacher_groups=obs_groups, device=device)
+    from parkoursafe.rl.teacher_export import teacher_action_clip, teacher_run_config
+
+    clip = teacher_action_clip(teacher_run_config(path))
+    return cls(teacher=module.eval(), teacher_groups=obs_groups, device=device, clip_actions=clip)
 
   # -- interface
   @property

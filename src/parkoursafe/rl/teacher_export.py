@@ -100,6 +100,34 @@ def load_actor_from_export(actor, export_path: str | os.PathLike) -> None:
       own[k].copy_(v.to(own[k].device))
 
 
+def teacher_action_clip(config: Path) -> float:
+  """The action clip a teacher trained under: ``env.parkour.clip_actions`` of its run's config.yaml, or
+  the env's default where the file leaves it out. Its runtime and its student must clip the same way."""
+  from parkoursafe.config import ConfigError, read_merged_yaml
+  from parkoursafe.envs.parkour import ParkourTaskConfig
+
+  data = read_merged_yaml(config)[0]
+  value = ((data.get("env") or {}).get("parkour") or {}).get("clip_actions", ParkourTaskConfig().clip_actions)
+  if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
+    raise ConfigError(str(config), "env.parkour.clip_actions", f"expected a number > 0, got {value!r}")
+  return float(value)
+
+
+def teacher_run_config(path: str | os.PathLike) -> Path:
+  """The training config.yaml of a teacher given as an export, a run folder or a checkpoint file (the
+  run folder's config.yaml beside it or one folder up). FileNotFoundError when there is none."""
+  p = Path(path)
+  if p.is_dir() and export_in_folder(p) is not None:
+    return find_teacher_export(p)[1]
+  if p.is_file() and is_torchscript_file(p):
+    return find_teacher_export(p)[1]
+  folder = p if p.is_dir() else p.parent
+  for c in (folder / "config.yaml", folder.parent / "config.yaml"):
+    if c.is_file():
+      return c
+  raise FileNotFoundError(f"teacher {p}: no config.yaml beside it or one folder up (it gives the action clip)")
+
+
 def export_train_cfg(config: Path) -> dict:
   """The ``train`` block of an export's config.yaml, which gives the actor's architecture."""
   from parkoursafe.config import read_merged_yaml

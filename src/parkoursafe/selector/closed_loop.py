@@ -63,8 +63,7 @@ def closed_loop_theta(cfg: ClosedLoopThetaConfig, predictor: Path, thetas: list[
   rows = []
   for theta in thetas:
     method = build_method("selector", worlds.policies, ecfg.checkpoints, worlds.env, ecfg.handover_max_speed, theta)
-    ep = run_method(worlds.env, method, worlds.quota, worlds.max_steps)
-    ep = {k: v[:cfg.episodes] for k, v in ep.items()}  # the quota rounds up to whole worlds
+    ep = run_method(worlds.env, method, worlds.quota, worlds.max_steps, episodes=worlds.episodes)
     s = summarize(ep)
     rows.append({"theta": float(theta), "episodes": s["episodes"], "successes": s["successes"],
                  "success_rate": s["success_rate"], "completion_time_s": s["completion_time_s"],
