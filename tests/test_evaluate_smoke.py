@@ -183,6 +183,7 @@ def test_an_episode_count_off_whole_worlds_keeps_the_first_in_schedule_order(tmp
                       "--suite", "paper_tracks", "--methods", "parkour_only"])
   rec = json.loads((out / "evaluation.json").read_text())["suites"]["paper_tracks"]
   assert rec["episodes"] == 5 and rec["num_envs"] == 2 and rec["episodes_per_world"] == 3
+  assert rec["checkpoints"]["parkour"]["action_clip"] == 4.8  # the clip of the export's config.yaml
   assert rec["methods"]["parkour_only"]["summary"]["episodes"] == 5
   assert "5 episodes (the first 5 in schedule order of 2 worlds x 3 episodes each)" in (out / "table1.md").read_text()
   import csv

@@ -78,7 +78,7 @@ def load_parkour_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
 
   policy = ParkourPolicy.load(path, device=env.device)
   kind = "student" if policy.is_student else "teacher export (fallback: no depth latent)"
-  return policy, {"path": str(ckpts.parkour), "kind": kind, **_file_record(path)}
+  return policy, {"path": str(ckpts.parkour), "kind": kind, "action_clip": policy.clip_actions, **_file_record(path)}
 
 
 def load_avoid_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
