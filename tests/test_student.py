@@ -246,7 +246,7 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
     assert_identical(a[key], b[key], key)
   # the checkpoint's runtime equals the export, and it clips as the teacher trained (inherited by the student)
   teacher_clip = yaml.safe_load((configs / "teacher.yaml").read_text())["env"]["parkour"]["clip_actions"]
-  assert a["action_clip"] == teacher_clip == 4.8
+  assert a["action_clip"] == teacher_clip == 4.8 == a["teacher"]["action_clip"]
   policy = ParkourPolicy.load(run_dir)
   assert policy.clip_actions == teacher_clip
   x = {"proprio": torch.randn(2, 53), "depth": torch.rand(2, 16, 24) - 0.5}

@@ -150,6 +150,8 @@ def test_teacher_export_rebuilds_the_actor_and_warm_starts_a_run(small_config, t
   from_ckpt, info_ckpt = load_teacher(src / "model_1.pt", obs, "cpu")
   from_export, info_export = load_teacher(export, obs, "cpu")
   assert info_export["sha256"] != info_ckpt["sha256"] and info_export["config"].endswith("config.yaml")
+  clip = yaml.safe_load(Path(small_config).read_text())["env"]["parkour"]["clip_actions"]
+  assert info_export["action_clip"] == info_ckpt["action_clip"] == clip  # from the run folder's config.yaml
   state_c, state_e = from_ckpt.state_dict(), from_export.state_dict()
   for k in state_c:
     if not k.startswith("distribution."):  # the export holds no action std

@@ -66,7 +66,8 @@ def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module,
   from parkoursafe.rl import find_latest_checkpoint
   from parkoursafe.rl.parkour_runner import load_roa_checkpoint
   from parkoursafe.rl.teacher_export import (export_in_folder, export_train_cfg, find_teacher_export,
-                                             is_torchscript_file, load_actor_from_export)
+                                             is_torchscript_file, load_actor_from_export, teacher_action_clip,
+                                             teacher_run_config)
 
   p = Path(path)
   if p.is_dir():
@@ -78,11 +79,13 @@ def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module,
     export, config = find_teacher_export(p)
     actor = _frozen_teacher(export_train_cfg(config), obs, device, lambda a: load_actor_from_export(a, export),
                             f"teacher export {export} ({config})")
-    return actor, {"path": str(export), "sha256": file_sha256(export), "iter": None, "config": str(config)}
+    return actor, {"path": str(export), "sha256": file_sha256(export), "iter": None, "config": str(config),
+                   "action_clip": teacher_action_clip(config)}
   data = load_roa_checkpoint(p, map_location=device)
   actor = _frozen_teacher(data["config"]["train_cfg"], obs, device,
                           lambda a: a.load_state_dict(data["actor_state_dict"]), f"teacher checkpoint {p}")
-  return actor, {"path": str(p), "sha256": file_sha256(p), "iter": int(data["iter"])}
+  return actor, {"path": str(p), "sha256": file_sha256(p), "iter": int(data["iter"]),
+                 "action_clip": teacher_action_clip(teacher_run_config(p))}
 
 
 def _frozen_teacher(train_cfg: dict, obs, device, load_weights, source: str) -> torch.nn.Module:
