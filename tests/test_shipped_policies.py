@@ -42,6 +42,19 @@ def test_shipped_student_depth2ray_and_selector_load():
   assert not model.training
 
 
+def test_shipped_teachers_clip_as_they_trained():
+  # the 2026-12-14 export trained under the old 1.2-unit clip, the CPU fine-tune under EP's 4.8
+  # (assets/policies/parkour_teacher/README.md, "The action clip"); both take it from their config.yaml
+  obs = {"proprio": torch.zeros(2, 53), "scan": torch.zeros(2, 132), "priv": torch.zeros(2, 29),
+         "history": torch.zeros(2, 530)}
+  for folder, clip in (("parkour_teacher", 1.2), ("parkour_teacher_clip48_cpu", 4.8)):
+    teacher = ParkourPolicy.load(ROOT / "assets" / "policies" / folder / "policy.pt")
+    assert teacher.clip_actions == clip and not teacher.is_student
+    out = teacher.act(obs)
+    assert out.shape == (2, 12) and torch.isfinite(out).all() and out.abs().max() <= clip
+  assert ParkourPolicy.load(ROOT / CKPT["parkour"]).clip_actions == 1.2  # the shipped student: the legacy clip
+
+
 def test_teacher_selector_cells_match_their_configs():
   """configs/eval/teacher_selector.yaml's six ray cells load under the names the evaluation reports them
   as, were collected with the shipped teacher, and their labels count a stall as a failure the way the
