@@ -86,3 +86,21 @@ def test_teacher_selector_cells_match_their_configs():
   assert theta == loop["theta"] == max(loop["rows"], key=lambda r: r["successes"])["theta"] != rec["metrics"]["theta_offline"]
   assert loop["handover_max_speed"] == gated.handover_max_speed == 1.2 and loop["suite"] == "mixed_val"
   assert loop["eval_config"] == load(TrainSelectorConfig, ROOT / "configs" / "train_selector_teacher_ray.yaml").closed_loop.eval_config
+
+
+def test_clip48_teacher_selector_cell_was_chosen_with_its_own_teacher():
+  """The "ours" cell of configs/eval/teacher_clip48_selector_gated.yaml: its theta is the best row of its own
+  closed-loop sweep, run with that config's teacher (the one trained under EP's action clip) and gate."""
+  from parkoursafe.config import load
+  from parkoursafe.eval.config import load_eval_config
+  from parkoursafe.selector.config import TrainSelectorConfig
+
+  gated = load_eval_config(ROOT / "configs" / "eval" / "teacher_clip48_selector_gated.yaml")
+  assert gated.checkpoints.parkour.endswith("parkour_teacher_clip48_cpu/policy.pt") and gated.handover_max_speed == 1.2
+  _, theta, rec = load_predictor(ROOT / gated.checkpoints.selector / "predictor.pt")
+  assert (rec["model"], rec["history"], rec["input"]) == ("lstm", 50, "ray")
+  loop = rec["metrics"]["closed_loop"]
+  assert theta == loop["theta"] == max(loop["rows"], key=lambda r: r["successes"])["theta"]
+  train = load(TrainSelectorConfig, ROOT / "configs" / "train_selector_teacher_clip48_ray.yaml")
+  assert train.collect.parkour_policy == gated.checkpoints.parkour
+  assert loop["eval_config"] == train.closed_loop.eval_config and loop["suite"] == "mixed_val"
