@@ -208,11 +208,11 @@ def with_teacher_clip(cfg: TrainParkourStudentConfig, config_path, teacher_path)
   """The student acts, and learns its labels, through its teacher's action clip: a student config that
   leaves env.parkour.clip_actions out takes the teacher's (rl/teacher_export.py teacher_action_clip);
   one that sets another value fails, naming the key and the file."""
-  from parkoursafe.config import ConfigError, read_merged_yaml
-  from parkoursafe.rl.teacher_export import teacher_action_clip, teacher_run_config
+  from parkoursafe.config import ConfigError
+  from parkoursafe.rl.teacher_export import config_clip_actions, teacher_action_clip, teacher_run_config
 
   clip = teacher_action_clip(teacher_run_config(teacher_path))
-  given = ((read_merged_yaml(config_path)[0].get("env") or {}).get("parkour") or {}).get("clip_actions")
+  given = config_clip_actions(config_path)
   if given is not None and float(given) != clip:
     raise ConfigError(str(config_path), "env.parkour.clip_actions",
                       f"{given} differs from the clip {clip} the teacher {teacher_path} trained with; leave it out "

@@ -240,7 +240,11 @@ class SuiteResult:
   trajectories: dict[str, list[dict]]  # method -> recorded first episodes
   bank: object
   seconds: dict[str, float]
-  num_episodes: int = 0  # per method: the count asked for
+  num_episodes: int = 0  # per method: the count asked for (0: every one of num_envs x quota)
+
+  @property
+  def episode_count(self) -> int:
+    return self.num_episodes or self.num_envs * self.quota
 
 
 @dataclasses.dataclass

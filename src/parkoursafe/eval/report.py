@@ -200,11 +200,10 @@ def device_record(device: str) -> dict:
 
 def episode_count_text(r) -> str:
   """How many episodes a method ran: whole worlds, or the first E of them in schedule order."""
-  full = r.num_envs * r.quota
-  if not r.num_episodes or r.num_episodes == full:
+  e = r.episode_count
+  if e == r.num_envs * r.quota:
     return f"{r.num_envs} worlds x {r.quota} episode(s) each"
-  return (f"{r.num_episodes} episodes (the first {r.num_episodes} in schedule order of {r.num_envs} worlds x {r.quota} "
-          "episodes each)")
+  return f"{e} episodes (the first {e} in schedule order of {r.num_envs} worlds x {r.quota} episodes each)"
 
 
 def json_record(cfg: EvalConfig, results: list[SuiteResult], methods: list[str], device: str, episodes: int,
@@ -214,7 +213,7 @@ def json_record(cfg: EvalConfig, results: list[SuiteResult], methods: list[str],
     s = summaries(r)
     suites[r.suite.name] = {
       "seed": r.suite.seed, "num_envs": r.num_envs, "episodes_per_world": r.quota,
-      "episodes": r.num_episodes or r.num_envs * r.quota, "terrain": to_dict(r.suite.terrain),
+      "episodes": r.episode_count, "terrain": to_dict(r.suite.terrain),
       "methods": {name: {"summary": s[name], "by_level": by_level(r, name), "seconds": r.seconds[name]} for name in s},
       "not_available": r.unavailable, "checkpoints": r.checkpoints}
   return _nan_to_none({

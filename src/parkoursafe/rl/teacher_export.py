@@ -53,11 +53,16 @@ def find_teacher_export(path: str | os.PathLike) -> tuple[Path, Path]:
     p = found
   elif not p.is_file():
     raise FileNotFoundError(f"no teacher export at {p}")
-  configs = [c for c in (p.parent / "config.yaml", p.parent.parent / "config.yaml") if c.is_file()]
-  if not configs:
+  config = _run_config_near(p.parent)
+  if config is None:
     raise FileNotFoundError(f"teacher export {p}: its training config.yaml is neither beside it nor one folder up "
                             "(it gives the actor's architecture)")
-  return p, configs[0]
+  return p, config
+
+
+def _run_config_near(folder: Path) -> Path | None:
+  """The run's config.yaml in `folder` or one folder up (a run folder's layout), else None."""
+  return next((c for c in (folder / "config.yaml", folder.parent / "config.yaml") if c.is_file()), None)
 
 
 def _export_offsets(module) -> dict[str, tuple[int, int]]:
@@ -100,14 +105,23 @@ def load_actor_from_export(actor, export_path: str | os.PathLike) -> None:
       own[k].copy_(v.to(own[k].device))
 
 
+def config_clip_actions(config: str | os.PathLike):
+  """``env.parkour.clip_actions`` as a config file (its bases merged in) sets it, or None where it does not."""
+  from parkoursafe.config import read_merged_yaml
+
+  data = read_merged_yaml(config)[0]
+  return ((data.get("env") or {}).get("parkour") or {}).get("clip_actions")
+
+
 def teacher_action_clip(config: Path) -> float:
   """The action clip a teacher trained under: ``env.parkour.clip_actions`` of its run's config.yaml, or
   the env's default where the file leaves it out. Its runtime and its student must clip the same way."""
-  from parkoursafe.config import ConfigError, read_merged_yaml
+  from parkoursafe.config import ConfigError
   from parkoursafe.envs.parkour import ParkourTaskConfig
 
-  data = read_merged_yaml(config)[0]
-  value = ((data.get("env") or {}).get("parkour") or {}).get("clip_actions", ParkourTaskConfig().clip_actions)
+  value = config_clip_actions(config)
+  if value is None:
+    value = ParkourTaskConfig().clip_actions
   if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
     raise ConfigError(str(config), "env.parkour.clip_actions", f"expected a number > 0, got {value!r}")
   return float(value)
@@ -117,15 +131,12 @@ def teacher_run_config(path: str | os.PathLike) -> Path:
   """The training config.yaml of a teacher given as an export, a run folder or a checkpoint file (the
   run folder's config.yaml beside it or one folder up). FileNotFoundError when there is none."""
   p = Path(path)
-  if p.is_dir() and export_in_folder(p) is not None:
+  if (p.is_dir() and export_in_folder(p) is not None) or (p.is_file() and is_torchscript_file(p)):
     return find_teacher_export(p)[1]
-  if p.is_file() and is_torchscript_file(p):
-    return find_teacher_export(p)[1]
-  folder = p if p.is_dir() else p.parent
-  for c in (folder / "config.yaml", folder.parent / "config.yaml"):
-    if c.is_file():
-      return c
-  raise FileNotFoundError(f"teacher {p}: no config.yaml beside it or one folder up (it gives the action clip)")
+  config = _run_config_near(p if p.is_dir() else p.parent)
+  if config is None:
+    raise FileNotFoundError(f"teacher {p}: no config.yaml beside it or one folder up (it gives the action clip)")
+  return config
 
 
 def export_train_cfg(config: Path) -> dict:
