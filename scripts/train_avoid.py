@@ -5,7 +5,8 @@
 
 Writes into the run folder: TensorBoard logs, atomic checkpoints model_<k>.pt, the config as
 given and as resolved, and the exported actor (exported/policy.pt, TorchScript). A long
-training is a chain of short runs: `--resume RUN` continues exactly where RUN stopped.
+training is a chain of short runs: `--resume RUN` continues exactly where RUN stopped, with the
+run's own config.yaml (a --config whose settings differ is refused).
 `--init-from` starts a new run from an exported actor (assets/policies/avoid, a policy.pt or a run
 folder): fresh critics, fitted alone for the config's warm_start_critic_iterations (rl/avoid_export.py).
 """
@@ -28,7 +29,7 @@ from parkoursafe.rl import PPOLagrangianRunner
 from parkoursafe.rl.checkpoint import file_sha256
 from parkoursafe.sim.simulator import resolve_device
 from parkoursafe.train_common import (add_common_args, distributed_rank, minutes_left, override_num_envs, rank_device,
-                                     resume_and_learn, run_folder, snapshot_config, warm_start_from_export)
+                                     resolve_config, resume_and_learn, run_folder, snapshot_config, warm_start_from_export)
 
 CURVE_TAGS = ("Train/mean_reward", "Safety/episode_cost", "Safety/lambda", "/episode/reached_goal", "/episode/collided")
 
@@ -62,6 +63,7 @@ def _main(argv=None) -> dict:
   ap.add_argument("--init-from", default=None,
                   help="start a new run from an exported avoid actor (policy.pt, or a folder with it or exported/policy.pt)")
   args = ap.parse_args(argv)
+  resolve_config(args, "configs/train_avoid.yaml", allow_other=args.eval_only)  # eval-only: other tracks allowed
   if args.init_from and args.resume:
     raise ValueError("--init-from starts a new run from an export; --resume continues a run: pass one")
   cfg = override_num_envs(load(TrainAvoidConfig, args.config), args.num_envs)

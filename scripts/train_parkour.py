@@ -10,9 +10,10 @@ Depth2Ray (Sec. III-D): depth -> 2-D ray fan for the avoid policy (`--phase dept
 Writes into the run folder: TensorBoard logs, atomic checkpoints model_<k>.pt, the config as
 given and as resolved, and the exported actor (exported/policy.pt, TorchScript, history latent:
 the deployable teacher). A long training is a chain of short runs: `--resume RUN` continues
-exactly where RUN stopped. Under torchrun (every phase) every rank simulates its own worlds on its
-own device (cuda:LOCAL_RANK, or CPU over gloo with --device cpu), gradients are averaged over ranks;
-rank 0 alone logs, checkpoints, exports and evaluates. `--eval-episodes N` then rolls the exported
+exactly where RUN stopped, with the run's own config.yaml (a --config that differs is refused).
+Under torchrun (every phase) every rank simulates its own worlds on its own device
+(cuda:LOCAL_RANK, or CPU over gloo with --device cpu), gradients are averaged over ranks; rank 0
+alone logs, checkpoints, exports and evaluates. `--eval-episodes N` then rolls the exported
 policy out on fresh worlds without the curriculum (every kind and level equally likely) and writes
 eval.json / eval.md: waypoints reached, fall and success rates per terrain kind and level, with
 episode counts and 95 % CIs.
@@ -56,7 +57,7 @@ from parkoursafe.rl.distill import DistillConfig
 from parkoursafe.rl.parkour_runner import ROARunner
 from parkoursafe.sim.simulator import resolve_device
 from parkoursafe.train_common import (add_common_args, distributed_rank, minutes_left, override_num_envs, rank_device,
-                                     resume_and_learn, run_folder, snapshot_config, warm_start_from_export)
+                                     resolve_config, resume_and_learn, run_folder, snapshot_config, warm_start_from_export)
 
 EVAL_SEED = 12345  # evaluation worlds never share the training seed
 
@@ -493,7 +494,7 @@ def main(argv=None) -> dict:
   ap.add_argument("--avoid-policy", default=None, help="depth2ray: avoid policy TorchScript (policy.pt) for data/eval")
   args = ap.parse_args(argv)
   config, root = PHASE_DEFAULTS[args.phase]
-  args.config = args.config or config
+  resolve_config(args, config, allow_other=args.eval_only)  # eval-only: other worlds allowed
   args.run_root = args.run_root or root
   try:
     return {"teacher": train_teacher, "student": train_student, "depth2ray": train_depth2ray}[args.phase](args)

@@ -36,12 +36,13 @@ from parkoursafe.selector.closed_loop import apply_closed_loop_theta  # noqa: E4
 from parkoursafe.selector.collector import collect_to_folder, load_dataset  # noqa: E402
 from parkoursafe.selector.config import TrainSelectorConfig, grid_cells, parse_cell  # noqa: E402
 from parkoursafe.selector.train import train_cell, write_results  # noqa: E402
-from parkoursafe.train_common import distributed_rank, rank_device, run_folder, snapshot_config  # noqa: E402
+from parkoursafe.train_common import distributed_rank, rank_device, resolve_config, run_folder, snapshot_config  # noqa: E402
 
 
 def parse_args(argv=None):
   ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-  ap.add_argument("--config", default=str(ROOT / "configs" / "train_selector.yaml"))
+  ap.add_argument("--config", default=None,
+                  help="YAML config (default: on --resume the run's own config.yaml, else configs/train_selector.yaml)")
   ap.add_argument("--dataset", default=None, help="dataset folder (read, or written with --collect)")
   ap.add_argument("--collect", action="store_true", help="collect the dataset first")
   ap.add_argument("--device", default="auto", help="cpu | cuda | cuda:N | auto")
@@ -91,6 +92,9 @@ def main(argv=None) -> dict:
 
 
 def run(args) -> dict:
+  # a bare --resume takes the run's config.yaml; an explicit --config may differ, for a selector run is a
+  # set of cells on one dataset and a later cell may train another way (e.g. with its theta in closed loop)
+  resolve_config(args, str(ROOT / "configs" / "train_selector.yaml"), allow_other=True)
   cfg = apply_overrides(load(TrainSelectorConfig, args.config), args)
   rank, _, world = distributed_rank()
   args.device = rank_device(args.device)  # torchrun: cuda:LOCAL_RANK per rank

@@ -53,8 +53,16 @@ def test_train_checkpoint_export_and_exact_resume(small_config, tmp_path):
 
   half = run(mod, *common, "--name", "chained", "--iterations", 2)
   assert half["total_iterations"] == 2
-  resumed = run(mod, *common, "--resume", half["run_dir"], "--iterations", 4)
+  # a bare --resume continues with the run's own config.yaml, not the script's default config
+  resumed = run(mod, "--device", "cpu", "--resume", half["run_dir"], "--iterations", 4)
   assert resumed["iterations_done"] == 2 and resumed["total_iterations"] == 4
+  # ... and a --config that differs from the run's is refused before anything runs
+  other = yaml.safe_load(Path(small_config).read_text())
+  other["train"]["num_steps_per_env"] = 6
+  other_path = tmp_path / "other.yaml"
+  other_path.write_text(yaml.safe_dump(other))
+  with pytest.raises(ValueError, match=r"differs from the resumed run's .*config.yaml \(at train.num_steps_per_env\)"):
+    run(mod, "--config", other_path, "--device", "cpu", "--resume", half["run_dir"], "--iterations", 6)
   a = torch.load(run_dir / "model_4.pt", weights_only=False)
   b = torch.load(Path(half["run_dir"]) / "model_4.pt", weights_only=False)
   for key in a["actor_state_dict"] if "actor_state_dict" in a else a["actor"]:

@@ -15,8 +15,11 @@ import yaml
 from parkoursafe.config import read_merged_yaml, to_dict
 
 
-def add_common_args(ap: argparse.ArgumentParser, default_config: str, default_root: str) -> None:
-  ap.add_argument("--config", default=default_config, help="YAML training config")
+def add_common_args(ap: argparse.ArgumentParser, default_config: str | None, default_root: str | None) -> None:
+  """The arguments every training script takes. --config stays None when not given, so that
+  :func:`resolve_config` can tell a bare --resume (the run's own config) from an explicit one."""
+  ap.add_argument("--config", default=None,
+                  help=f"YAML training config (default: on --resume the run's own config.yaml, else {default_config})")
   ap.add_argument("--device", default="auto", help="cpu | cuda | cuda:N | auto (GPU when there is one)")
   ap.add_argument("--max-minutes", type=float, default=None, help="stop cleanly after this wall-clock budget")
   ap.add_argument("--resume", default=None, help="run folder (or checkpoint file) to continue")
@@ -57,6 +60,52 @@ def run_folder(args) -> Path:
   if distributed_rank()[0] == 0:
     p.mkdir(parents=True, exist_ok=True)
   return p
+
+
+RUN_CONFIG_NAME = "config.yaml"
+
+
+def resolve_config(args, default_config: str, *, allow_other: bool = False) -> str:
+  """Sets and returns ``args.config``: the given file; on --resume without one, the run folder's own
+  config.yaml, so a chain of runs keeps the config it started with; else ``default_config``.
+
+  A training resume with a --config whose settings differ from the run's is refused: the run folder
+  would record one config and train on another. ``allow_other`` (evaluation of a run on other worlds)
+  lifts that check."""
+  run_config = None
+  if args.resume:
+    p = Path(args.resume)
+    run_config = (p.parent if p.is_file() else p) / RUN_CONFIG_NAME
+  if args.config is None:
+    if run_config is not None:
+      if not run_config.is_file():
+        raise FileNotFoundError(f"--resume {args.resume}: the run has no {RUN_CONFIG_NAME} ({run_config}); "
+                                "pass the run's training config with --config")
+      args.config = str(run_config)
+    else:
+      args.config = default_config
+  elif run_config is not None and run_config.is_file() and not allow_other:
+    given, run = read_merged_yaml(args.config)[0], read_merged_yaml(run_config)[0]
+    if given != run:
+      keys = ", ".join(differing_keys(given, run)[:6])
+      raise ValueError(f"--config {args.config} differs from the resumed run's {run_config} (at {keys}): "
+                       "leave --config out to continue the run as it started, or start a new run "
+                       "(--init-from an export) with the new config")
+  return args.config
+
+
+def differing_keys(a, b, prefix: str = "") -> list[str]:
+  """The dotted keys at which two nested mappings differ."""
+  if not (isinstance(a, dict) and isinstance(b, dict)):
+    return [prefix or "(top level)"] if a != b else []
+  out = []
+  for k in list(a) + [k for k in b if k not in a]:
+    key = f"{prefix}.{k}" if prefix else str(k)
+    if k not in a or k not in b:
+      out.append(key)
+    else:
+      out += differing_keys(a[k], b[k], key)
+  return out
 
 
 def snapshot_config(run_dir: Path, config_path: str, cfg) -> None:

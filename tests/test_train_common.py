@@ -1,0 +1,65 @@
+"""train_common.resolve_config: which config a run trains on, and a resume that would change it."""
+
+import argparse
+
+import pytest
+import yaml
+
+from parkoursafe.train_common import differing_keys, resolve_config
+
+
+def args_for(config=None, resume=None):
+  return argparse.Namespace(config=config, resume=resume)
+
+
+@pytest.fixture
+def run_dir(tmp_path):
+  run = tmp_path / "run"
+  run.mkdir()
+  (run / "config.yaml").write_text("# header\nenv:\n  num_envs: 96\ntrain:\n  lr: 0.001\n")
+  (run / "model_50.pt").write_bytes(b"")
+  return run
+
+
+def test_a_new_run_takes_the_given_config_or_the_default(tmp_path):
+  assert resolve_config(args_for(), "configs/default.yaml") == "configs/default.yaml"
+  a = args_for(config="mine.yaml")
+  assert resolve_config(a, "configs/default.yaml") == "mine.yaml" and a.config == "mine.yaml"
+
+
+def test_a_bare_resume_takes_the_runs_own_config(run_dir):
+  for resume in (run_dir, run_dir / "model_50.pt"):  # a run folder or one of its checkpoints
+    a = args_for(resume=str(resume))
+    assert resolve_config(a, "configs/default.yaml") == str(run_dir / "config.yaml") == a.config
+
+
+def test_a_resume_with_the_same_settings_is_allowed_and_other_settings_are_refused(run_dir, tmp_path):
+  base = tmp_path / "base.yaml"
+  base.write_text("env:\n  num_envs: 96\n")
+  same = tmp_path / "same.yaml"  # the same settings through a base file, other comments
+  same.write_text("base: base.yaml\ntrain:\n  lr: 0.001  # as the run\n")
+  assert resolve_config(args_for(config=str(same), resume=str(run_dir)), "d.yaml") == str(same)
+  other = tmp_path / "other.yaml"
+  other.write_text("env:\n  num_envs: 6144\ntrain:\n  lr: 0.001\n  gamma: 0.99\n")
+  with pytest.raises(ValueError, match=r"other.yaml differs from the resumed run's .*config.yaml "
+                                       r"\(at env.num_envs, train.gamma\)"):
+    resolve_config(args_for(config=str(other), resume=str(run_dir)), "d.yaml")
+  # evaluating a run on other worlds is what --eval-only --config is for
+  assert resolve_config(args_for(config=str(other), resume=str(run_dir)), "d.yaml", allow_other=True) == str(other)
+
+
+def test_a_resume_of_a_folder_without_its_config_needs_one(tmp_path):
+  bare = tmp_path / "bare"
+  bare.mkdir()
+  with pytest.raises(FileNotFoundError, match=r"the run has no config.yaml .*pass the run's training config"):
+    resolve_config(args_for(resume=str(bare)), "d.yaml")
+  given = tmp_path / "given.yaml"
+  given.write_text(yaml.safe_dump({"env": {"num_envs": 4}}))
+  assert resolve_config(args_for(config=str(given), resume=str(bare)), "d.yaml") == str(given)
+
+
+def test_differing_keys_names_every_dotted_key_once():
+  a = {"env": {"n": 1, "terrain": {"kinds": ["flat"], "size": 8}}, "seed": 1}
+  b = {"env": {"n": 1, "terrain": {"kinds": ["flat", "gaps"], "size": 8}, "extra": 0}, "seed": 2}
+  assert differing_keys(a, b) == ["env.terrain.kinds", "env.extra", "seed"]
+  assert differing_keys(a, a) == [] and differing_keys(1, 2) == ["(top level)"]
