@@ -28,8 +28,9 @@ from parkoursafe.eval.plots import plot_curves, read_scalars
 from parkoursafe.rl import PPOLagrangianRunner
 from parkoursafe.rl.checkpoint import file_sha256
 from parkoursafe.sim.simulator import resolve_device
-from parkoursafe.train_common import (add_common_args, distributed_rank, minutes_left, override_num_envs, rank_device,
-                                     resolve_config, resume_and_learn, run_folder, snapshot_config, warm_start_from_export)
+from parkoursafe.train_common import (add_common_args, distributed_rank, eval_world_count, minutes_left,
+                                      override_num_envs, rank_device, resolve_config, resume_and_learn, run_folder,
+                                      snapshot_config, warm_start_from_export)
 
 CURVE_TAGS = ("Train/mean_reward", "Safety/episode_cost", "Safety/lambda", "/episode/reached_goal", "/episode/collided")
 
@@ -130,7 +131,7 @@ def evaluate(run_dir: Path, cfg: TrainAvoidConfig, device: str, episodes: int, t
   if not policy_path.is_file():
     raise FileNotFoundError(f"no exported policy at {policy_path}: train first")
   policy = torch.jit.load(str(policy_path), map_location=device)
-  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes))
+  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=eval_world_count(episodes))
   env = AvoidEnv(env_cfg, device=device)
   episodes_data = collect_episodes(env, policy, episodes)
   write_episodes_csv(episodes_data, run_dir / "eval.csv")

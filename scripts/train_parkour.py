@@ -56,8 +56,9 @@ from parkoursafe.rl.depth2ray import Depth2RayConfig
 from parkoursafe.rl.distill import DistillConfig
 from parkoursafe.rl.parkour_runner import ROARunner
 from parkoursafe.sim.simulator import resolve_device
-from parkoursafe.train_common import (add_common_args, distributed_rank, minutes_left, override_num_envs, rank_device,
-                                     resolve_config, resume_and_learn, run_folder, snapshot_config, warm_start_from_export)
+from parkoursafe.train_common import (add_common_args, distributed_rank, eval_world_count, minutes_left,
+                                      override_num_envs, rank_device, resolve_config, resume_and_learn, run_folder,
+                                      snapshot_config, warm_start_from_export)
 
 EVAL_SEED = 12345  # evaluation worlds never share the training seed
 
@@ -143,7 +144,7 @@ def eval_env_config(env: ParkourEnvConfig, episodes: int, start_speed: float = 0
   whatever start speeds the config trains with, or all of them at start_speed (m/s)."""
   parkour = dataclasses.replace(env.parkour, start_speed_range=(start_speed, start_speed), start_speed_fraction=1.0)
   validate(parkour, "--eval-start-speed", "env.parkour.")
-  return dataclasses.replace(env, seed=EVAL_SEED, num_envs=min(env.num_envs, episodes), parkour=parkour,
+  return dataclasses.replace(env, seed=EVAL_SEED, num_envs=eval_world_count(episodes), parkour=parkour,
                              curriculum=dataclasses.replace(env.curriculum, enabled=False))
 
 
@@ -316,8 +317,8 @@ def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str,
          "difference_student_minus_teacher": {k: res_s[k] - res_t[k] for k in ("waypoint_fraction", "fall_rate",
                                                                                 "success_rate")},
          "seed": EVAL_SEED, "device": device, "num_envs": env.num_envs,
-         "note": "same eval seed and terrain bank; first episodes of each world share terrains, later ones follow "
-                 "each policy's reset times"}
+         "note": "same eval seed and terrain bank, one episode per world (up to MAX_EVAL_WORLDS): both "
+                 "policies meet the same worlds"}
   (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
   d = res["difference_student_minus_teacher"]
   student_sha = file_sha256(ckpt)
@@ -451,7 +452,7 @@ def evaluate_avoid_from_depth(run_dir: Path, cfg: TrainDepth2RayConfig, device: 
     raise ValueError("the avoid-from-depth evaluation needs --avoid-policy")
   policy = torch.jit.load(str(avoid_policy), map_location=device)
   model = load_depth2ray(run_dir / "depth2ray.pt", map_location=device)
-  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=min(cfg.env.num_envs, episodes))
+  env_cfg = dataclasses.replace(cfg.env, seed=EVAL_SEED, num_envs=eval_world_count(episodes))
   out = {}
   for source in ("privileged", "depth"):
     c = dataclasses.replace(env_cfg, obs=dataclasses.replace(env_cfg.obs, ray_source=source))

@@ -1,6 +1,7 @@
 """train_common.resolve_config: which config a run trains on, and a resume that would change it."""
 
 import argparse
+import dataclasses
 
 import pytest
 import yaml
@@ -63,3 +64,22 @@ def test_differing_keys_names_every_dotted_key_once():
   b = {"env": {"n": 1, "terrain": {"kinds": ["flat", "gaps"], "size": 8}, "extra": 0}, "seed": 2}
   assert differing_keys(a, b) == ["env.terrain.kinds", "env.extra", "seed"]
   assert differing_keys(a, a) == [] and differing_keys(1, 2) == ["(top level)"]
+
+
+def test_an_evaluation_runs_one_episode_per_world():
+  """A world's later episodes draw their terrains at policy-dependent reset times; first episodes do not."""
+  from parkoursafe.train_common import MAX_EVAL_WORLDS, eval_world_count
+
+  assert eval_world_count(300) == 300 and eval_world_count(1) == 1
+  assert eval_world_count(10 ** 6) == MAX_EVAL_WORLDS
+  import testlib
+
+  mod = testlib.load_script("train_parkour")
+  from parkoursafe.config import load
+
+  cfg = load(mod.TrainParkourTeacherConfig, testlib.ROOT / "configs" / "train_parkour_teacher.yaml")
+  small = dataclasses.replace(cfg.env, num_envs=96)
+  ev = mod.eval_env_config(small, 192, start_speed=3.2)
+  assert ev.num_envs == 192 and ev.seed == mod.EVAL_SEED and not ev.curriculum.enabled
+  assert ev.parkour.start_speed_range == (3.2, 3.2) and ev.parkour.start_speed_fraction == 1.0
+

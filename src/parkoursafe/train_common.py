@@ -63,6 +63,15 @@ def run_folder(args) -> Path:
 
 
 RUN_CONFIG_NAME = "config.yaml"
+# an evaluation runs one episode per world up to this many worlds (more episodes cycle through them)
+MAX_EVAL_WORLDS = 8192
+
+
+def eval_world_count(episodes: int) -> int:
+  """Worlds for an evaluation of `episodes` episodes: one episode each. A world's first episode is
+  fixed by the seed, but its later ones draw their terrains at reset times that depend on the policy,
+  so only first episodes let two policies meet the same worlds episode for episode."""
+  return max(1, min(int(episodes), MAX_EVAL_WORLDS))
 
 
 def resolve_config(args, default_config: str, *, allow_other: bool = False) -> str:
