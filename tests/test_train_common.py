@@ -1,4 +1,5 @@
-"""train_common.resolve_config: which config a run trains on, and a resume that would change it."""
+"""train_common: which config a run trains on (resolve_config), a resume that would change it, and how
+many worlds an evaluation runs (eval_world_count)."""
 
 import argparse
 import dataclasses
@@ -6,7 +7,9 @@ import dataclasses
 import pytest
 import yaml
 
-from parkoursafe.train_common import differing_keys, resolve_config
+import testlib
+from parkoursafe.config import load
+from parkoursafe.train_common import MAX_EVAL_WORLDS, differing_keys, eval_world_count, resolve_config
 
 
 def args_for(config=None, resume=None):
@@ -68,18 +71,11 @@ def test_differing_keys_names_every_dotted_key_once():
 
 def test_an_evaluation_runs_one_episode_per_world():
   """A world's later episodes draw their terrains at policy-dependent reset times; first episodes do not."""
-  from parkoursafe.train_common import MAX_EVAL_WORLDS, eval_world_count
-
   assert eval_world_count(300) == 300 and eval_world_count(1) == 1
   assert eval_world_count(10 ** 6) == MAX_EVAL_WORLDS
-  import testlib
-
   mod = testlib.load_script("train_parkour")
-  from parkoursafe.config import load
-
   cfg = load(mod.TrainParkourTeacherConfig, testlib.ROOT / "configs" / "train_parkour_teacher.yaml")
   small = dataclasses.replace(cfg.env, num_envs=96)
   ev = mod.eval_env_config(small, 192, start_speed=3.2)
   assert ev.num_envs == 192 and ev.seed == mod.EVAL_SEED and not ev.curriculum.enabled
   assert ev.parkour.start_speed_range == (3.2, 3.2) and ev.parkour.start_speed_fraction == 1.0
-

@@ -44,13 +44,18 @@ def rank_device(device: str) -> str:
   return device
 
 
+def resumed_run_dir(resume: str | Path) -> Path:
+  """The run folder --resume names: the folder itself, or the folder of the checkpoint file given."""
+  p = Path(resume)
+  if not p.exists():
+    raise FileNotFoundError(f"--resume: no such run folder or checkpoint: {p}")
+  return p.parent if p.is_file() else p
+
+
 def run_folder(args) -> Path:
   """The folder of this run: the resumed one, or a new one under --run-root."""
   if args.resume:
-    p = Path(args.resume)
-    if not p.exists():
-      raise FileNotFoundError(f"--resume: no such run folder or checkpoint: {p}")
-    return p.parent if p.is_file() else p
+    return resumed_run_dir(args.resume)
   if distributed_rank()[2] > 1 and not args.name:
     raise ValueError("under torchrun pass --name (or --resume) so every rank agrees on the run folder")
   name = args.name or datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -81,10 +86,7 @@ def resolve_config(args, default_config: str, *, allow_other: bool = False) -> s
   A training resume with a --config whose settings differ from the run's is refused: the run folder
   would record one config and train on another. ``allow_other`` (evaluation of a run on other worlds)
   lifts that check."""
-  run_config = None
-  if args.resume:
-    p = Path(args.resume)
-    run_config = (p.parent if p.is_file() else p) / RUN_CONFIG_NAME
+  run_config = resumed_run_dir(args.resume) / RUN_CONFIG_NAME if args.resume else None
   if args.config is None:
     if run_config is not None:
       if not run_config.is_file():
@@ -120,7 +122,7 @@ def differing_keys(a, b, prefix: str = "") -> list[str]:
 def snapshot_config(run_dir: Path, config_path: str, cfg) -> None:
   """Keeps the YAML as given, its bases merged in (a run folder must not depend on files
   elsewhere), and the fully resolved config beside the checkpoints."""
-  target = run_dir / "config.yaml"
+  target = run_dir / RUN_CONFIG_NAME
   if not target.exists():
     target.write_text(merged_config_text(config_path))
   (run_dir / "config_resolved.json").write_text(json.dumps(to_dict(cfg), indent=2, default=str))
