@@ -6,7 +6,9 @@
 #   - Depth2Ray (data from the shipped avoid policy), D2R_MIN, then its ray error and avoid-from-depth eval;
 # and once the student is done: the selector dataset and Table II grid with it (SEL_MIN), then Table I
 # (privileged rays; with D2R_TABLE=1 also on Depth2Ray's rays) and Table II at GRID_EPISODES, each bounded by EVAL_S.
+# C48_TABLE=1 adds Table I with the clip-4.8 teacher and its ray selector (configs/eval/teacher_clip48_selector_gated.yaml).
 # usage: TEACHER_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. [CHAIN=0] bash scripts/device/from_shipped.sh
+# TEACHER_POLICY picks the export both start from (default assets/policies/parkour_teacher).
 # TEACHER_CONFIG picks the teacher's config (default configs/train_parkour_teacher.yaml), e.g.
 # configs/train_parkour_teacher_handover.yaml for episodes that start at speed.
 # A CPU dry run of the whole chain (in a clone: it writes into assets/policies): DEVICE=cpu TEACHER_ENVS=8
@@ -15,7 +17,7 @@ set -u
 export OUT=/tmp/pipe/out
 source scripts/device/env.sh
 dev=${DEVICE:-cuda}
-teacher=assets/policies/parkour_teacher
+teacher=${TEACHER_POLICY:-assets/policies/parkour_teacher}  # e.g. assets/policies/parkour_teacher_clip48_cpu
 stage start
 python scripts/train_parkour.py --phase teacher --init-from "$teacher" ${TEACHER_CONFIG:+--config "$TEACHER_CONFIG"} --device "$dev" --max-minutes "${TEACHER_MIN:-15}" ${TEACHER_ENVS:+--num-envs "$TEACHER_ENVS"} \
   --eval-episodes "${TEACHER_EVAL:-600}" --run-root "$RUNS/parkour_teacher" --name teacher_v4 > "$OUT/teacher.log" 2>&1 &
@@ -24,6 +26,13 @@ python scripts/train_parkour.py --phase depth2ray --avoid-policy assets/policies
   --max-minutes "${D2R_MIN:-5}" --eval-episodes "${D2R_EVAL:-1024}" --run-root "$RUNS/depth2ray" --name d2r_gpu \
   > "$OUT/d2r.log" 2>&1 &
 pd=$!
+# C48_TABLE=1: Table I + baselines at 1024 episodes with the CPU clip-4.8 teacher and its ray selector
+# (results/cpu_teacher_clip48/ at the GPU's episode count), from the start, bounded by EVAL_S
+if [ -n "${C48_TABLE:-}" ]; then
+  ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --config configs/eval/teacher_clip48_selector_gated.yaml --device "$dev" \
+      --methods table1,baselines --episodes "${C48_EPISODES:-1024}" --no-videos --out "$RUNS/results_c48" > "$OUT/evaluate_c48.log" 2>&1
+    stage "table I clip48 done (rc $?)" ) &
+fi
 python scripts/train_parkour.py --phase student --teacher "$teacher" --device "$dev" --num-envs "${STUDENT_ENVS:-4096}" \
   --iterations 100000 --max-minutes "${STUDENT_MIN:-7}" --eval-episodes "${STUDENT_EVAL:-1024}" \
   --run-root "$RUNS/parkour_student" --name student_v2 > "$OUT/student.log" 2>&1
