@@ -224,6 +224,7 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   assert np.all(np.diff(data.frame_t)[np.diff(data.frame_ep) == 0] >= 1)
   r = out["results"][0]
   assert r["status"] == "done" and r["epochs"] == 2 and math.isfinite(r["val_mse"]) and math.isfinite(r["theta"])
+  assert r["samples"] == {"horizon": 10, "failure_reward": cfg["samples"]["failure_reward"], "pad_start": True}
   cell = run / "cells" / "lstm_n3_depth_latent"
   for f in ("checkpoint.pt", "predictor.pt", "result.json"):
     assert (cell / f).is_file(), f

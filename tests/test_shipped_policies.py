@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import torch
 import yaml
 
@@ -88,19 +89,24 @@ def test_teacher_selector_cells_match_their_configs():
   assert loop["eval_config"] == load(TrainSelectorConfig, ROOT / "configs" / "train_selector_teacher_ray.yaml").closed_loop.eval_config
 
 
-def test_clip48_teacher_selector_cell_was_chosen_with_its_own_teacher():
-  """The "ours" cell of configs/eval/teacher_clip48_selector_gated.yaml: its theta is the best row of its own
-  closed-loop sweep, run with that config's teacher (the one trained under EP's action clip) and gate."""
+@pytest.mark.parametrize("gated_name, train_name", [
+    ("teacher_clip48_selector_gated.yaml", "train_selector_teacher_clip48_ray.yaml"),
+    ("teacher_clip48_selector_h200_gated.yaml", "train_selector_teacher_clip48_ray_h200.yaml")])
+def test_clip48_teacher_selector_cell_was_chosen_with_its_own_teacher(gated_name, train_name):
+  """The "ours" cell of each clip-4.8 teacher's selector config: its theta is the best row of its own
+  closed-loop sweep, run with that config's teacher (the one trained under EP's action clip) and gate, and
+  it was trained on its training config's reward horizon (cells trained before results recorded it: 100)."""
   from parkoursafe.config import load
   from parkoursafe.eval.config import load_eval_config
   from parkoursafe.selector.config import TrainSelectorConfig
 
-  gated = load_eval_config(ROOT / "configs" / "eval" / "teacher_clip48_selector_gated.yaml")
+  gated = load_eval_config(ROOT / "configs" / "eval" / gated_name)
   assert gated.checkpoints.parkour.endswith("parkour_teacher_clip48_cpu/policy.pt") and gated.handover_max_speed == 1.2
   _, theta, rec = load_predictor(ROOT / gated.checkpoints.selector / "predictor.pt")
   assert (rec["model"], rec["history"], rec["input"]) == ("lstm", 50, "ray")
   loop = rec["metrics"]["closed_loop"]
   assert theta == loop["theta"] == max(loop["rows"], key=lambda r: r["successes"])["theta"]
-  train = load(TrainSelectorConfig, ROOT / "configs" / "train_selector_teacher_clip48_ray.yaml")
+  train = load(TrainSelectorConfig, ROOT / "configs" / train_name)
   assert train.collect.parkour_policy == gated.checkpoints.parkour
   assert loop["eval_config"] == train.closed_loop.eval_config and loop["suite"] == "mixed_val"
+  assert rec["metrics"].get("samples", {"horizon": 100})["horizon"] == train.samples.horizon

@@ -29,7 +29,7 @@ pd=$!
 # C48_TABLE=1: Table I + baselines at 1024 episodes with the CPU clip-4.8 teacher and its ray selector
 # (results/cpu_teacher_clip48/ at the GPU's episode count), from the start, bounded by EVAL_S
 if [ -n "${C48_TABLE:-}" ]; then
-  ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --config configs/eval/teacher_clip48_selector_gated.yaml --device "$dev" \
+  ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --config "${C48_CONFIG:-configs/eval/teacher_clip48_selector_h200_gated.yaml}" --device "$dev" \
       --methods table1,baselines --episodes "${C48_EPISODES:-1024}" --no-videos --out "$RUNS/results_c48" > "$OUT/evaluate_c48.log" 2>&1
     stage "table I clip48 done (rc $?)" ) &
 fi

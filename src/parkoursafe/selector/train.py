@@ -208,6 +208,8 @@ def train_cell(cell: Cell, data, cfg: TrainSelectorConfig, out_dir: Path, device
             "best_epoch": state["best_epoch"], "val_mse": state["best_mse"],
             "val_mse_constant": float(np.mean((cd.val["target"].cpu().numpy() - cd.target_mean) ** 2)),
             "train_samples": n_train, "val_samples": int(len(pred)), **choice,
+            # what r_hat means: the mean of the next `horizon` rewards (failure_reward after a fall)
+            "samples": to_dict(cfg.samples),
             # r_hat at the quantiles 0, 0.01, ..., 1 of the validation steps: candidate thetas in closed loop
             "val_prediction_quantiles": [float(v) for v in np.quantile(pred, np.linspace(0.0, 1.0, 101))]}
   save_predictor(out_dir / "predictor.pt", model, cell, cfg.predictor, choice["theta"], result)
