@@ -57,6 +57,8 @@ collect:
     depth: {far_view: 6.0}        # the shipped Depth2Ray's 6 m frames (depth_image); the student keeps 2 m
 samples:
   horizon: 100                    # m: mean of the next 100 rewards (paper)
+                                  # (for a slow parkour policy, longer: the clip-4.8 teacher's selector uses 200,
+                                  #  assets/policies/selector_teacher_clip48/README.md "Reward horizon")
   failure_reward: 0.0             # steps missing after a fall count as the parkour reward's floor
   pad_start: true
 predictor:
