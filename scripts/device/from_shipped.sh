@@ -6,7 +6,8 @@
 #   - Depth2Ray (data from the shipped avoid policy), D2R_MIN, then its ray error and avoid-from-depth eval;
 # and once the student is done: the selector dataset and Table II grid with it (SEL_MIN), then Table I
 # (privileged rays; with D2R_TABLE=1 also on Depth2Ray's rays) and Table II at GRID_EPISODES, each bounded by EVAL_S.
-# C48_TABLE=1 adds Table I with the clip-4.8 teacher and its ray selector (configs/eval/teacher_clip48_selector_gated.yaml).
+# C48_TABLE=1 adds, from the start, Table I + baselines at C48_EPISODES (1024) with the clip-4.8 teacher and its
+# 200-step ray selector (C48_CONFIG, default configs/eval/teacher_clip48_selector_h200_gated.yaml), bounded by EVAL_S.
 # usage: TEACHER_MIN=.. STUDENT_MIN=.. D2R_MIN=.. SEL_MIN=.. [CHAIN=0] bash scripts/device/from_shipped.sh
 # TEACHER_POLICY picks the export both start from (default assets/policies/parkour_teacher).
 # TEACHER_CONFIG picks the teacher's config (default configs/train_parkour_teacher.yaml), e.g.
@@ -26,8 +27,7 @@ python scripts/train_parkour.py --phase depth2ray --avoid-policy assets/policies
   --max-minutes "${D2R_MIN:-5}" --eval-episodes "${D2R_EVAL:-1024}" --run-root "$RUNS/depth2ray" --name d2r_gpu \
   > "$OUT/d2r.log" 2>&1 &
 pd=$!
-# C48_TABLE=1: Table I + baselines at 1024 episodes with the CPU clip-4.8 teacher and its ray selector
-# (results/cpu_teacher_clip48/ at the GPU's episode count), from the start, bounded by EVAL_S
+# C48_TABLE=1 (see the header): results/cpu_teacher_clip48_1024/ on the GPU
 if [ -n "${C48_TABLE:-}" ]; then
   ( timeout "${EVAL_S:-420}" python scripts/evaluate.py --config "${C48_CONFIG:-configs/eval/teacher_clip48_selector_h200_gated.yaml}" --device "$dev" \
       --methods table1,baselines --episodes "${C48_EPISODES:-1024}" --no-videos --out "$RUNS/results_c48" > "$OUT/evaluate_c48.log" 2>&1
