@@ -12,7 +12,8 @@ import pytest
 import torch
 
 from parkoursafe.envs.parkour import DomainRandConfig, ParkourEnvConfig
-from parkoursafe.eval.config import CheckpointsConfig, EvalConfig, all_grid_cells, check_deterministic, load_eval_config
+from parkoursafe.eval.config import (CheckpointsConfig, EvalConfig, all_grid_cells, check_deterministic, load_eval_config,
+                                     load_suite)
 from parkoursafe.eval.episodes import PolicyUsageTracker, outcome_of, summarize
 from parkoursafe.eval.methods import selector_checkpoint
 from parkoursafe.eval.navigation import episode_schedule
@@ -79,6 +80,42 @@ def test_schedule_is_seeded_and_independent_of_the_world_count():
   assert np.array_equal(flat(a), flat(b)) and a.shape == (2, 3) and b.shape == (3, 2)
   assert np.array_equal(a, episode_schedule(7, 50, 2, 3)) and not np.array_equal(a, episode_schedule(8, 50, 2, 3))
   assert a.min() >= 0 and a.max() < 50
+
+
+def test_schedule_meets_every_track_once_before_any_twice():
+  """An episode is deterministic: a track drawn twice repeats its outcome, so the schedule is a sequence of
+  permutations of the bank, and the first B episodes are B distinct tracks."""
+  flat = episode_schedule(3, 20, num_envs=7, quota=7).T.reshape(-1)  # 49 episodes over 20 tracks
+  assert sorted(flat[:20]) == list(range(20)) and sorted(flat[20:40]) == list(range(20))
+  assert len(set(flat[40:])) == 9
+  few = episode_schedule(3, 1000, num_envs=64, quota=2).T.reshape(-1)
+  assert len(set(few)) == 128
+
+
+def test_waypoint_passed_by_hand():
+  """Track from (0, 0) to (8, 0); the target waypoint at (7, 0). Robot (a) on the track 0.5 m before it, (b) past
+  it, (c) 0.4 m to the side and 0.08 m before it (after a detour: the target is 79 degrees off the track
+  direction), (d) 0.4 m to the side and 1 m before it (22 degrees)."""
+  from parkoursafe.eval.navigation import waypoint_passed
+
+  base = torch.tensor([[6.5, 0.0], [7.1, 0.0], [6.92, -0.4], [6.0, -0.4]])
+  n = base.shape[0]
+  start, goal, target = torch.zeros(n, 2), torch.tensor([[8.0, 0.0]]).expand(n, 2), torch.tensor([[7.0, 0.0]]).expand(n, 2)
+  assert waypoint_passed(base, start, goal, target).tolist() == [False, True, False, False]  # 90: passed along
+  assert waypoint_passed(base, start, goal, target, 45.0).tolist() == [False, True, True, False]
+  assert waypoint_passed(base, start, goal, target, 20.0).tolist() == [False, True, True, True]  # atan(0.4/1) = 21.8
+  # a diagonal track: robots at (0, 0.5) and (1.2, 0.5) see the target (1, 1) 1.06 ahead and 0.35 beside (18
+  # degrees off the track), and 0.21 ahead and 0.49 beside (67 degrees)
+  diagonal = waypoint_passed(torch.tensor([[0.0, 0.5], [1.2, 0.5]]), torch.zeros(2, 2),
+                             torch.tensor([[4.0, 4.0]]).expand(2, 2), torch.tensor([[1.0, 1.0]]).expand(2, 2), 45.0)
+  assert diagonal.tolist() == [False, True]
+
+
+def test_shipped_suites_hold_a_track_for_every_default_gpu_episode():
+  cfg = load_eval_config(ROOT / "configs" / "eval" / "default.yaml")
+  for path in cfg.suites:
+    t = load_suite(ROOT / path).terrain
+    assert len(t.kinds) * t.num_levels * t.num_variants >= cfg.gpu_episodes, path
 
 
 def test_shipped_eval_config_is_deterministic_and_randomness_is_refused():

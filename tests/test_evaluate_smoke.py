@@ -89,7 +89,8 @@ def test_cpu_smoke_evaluation_writes_every_output(tmp_path):
 
   rec = json.loads((out / "evaluation.json").read_text())
   s = rec["suites"]["paper_tracks"]
-  assert s["num_envs"] == 2 and s["episodes_per_world"] == 1 and s["seed"] == 1001
+  assert s["num_envs"] == 2 and s["episodes_per_world"] == 1 and s["seed"] == 1001 and s["distinct_tracks"] == 2
+  assert "every episode on a track of its own" in (out / "table1.md").read_text()
   assert s["methods"]["avoid_only"]["summary"]["episodes"] == 2
   assert s["checkpoints"]["avoid"]["sha256"] == rec["suites"]["mixed"]["checkpoints"]["avoid"]["sha256"]
   assert len(s["checkpoints"]["parkour"]["sha256"]) == 64 and "selector/mlp_n10_ray" in s["checkpoints"]
@@ -179,10 +180,16 @@ def test_an_episode_count_off_whole_worlds_keeps_the_first_in_schedule_order(tmp
   path = tmp_path / "eval.yaml"
   path.write_text(yaml.safe_dump(cfg))
   out = tmp_path / "out"
+  # a bank of 2 tracks: the 5 episodes meet both, and the table says its CIs count repeats
+  suite = yaml.safe_load((ROOT / "configs" / "eval" / "suites" / "paper_tracks.yaml").read_text())
+  suite["terrain"]["num_variants"] = 2
+  (tmp_path / "paper_tracks.yaml").write_text(yaml.safe_dump(suite))
   load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "5", "--out", str(out), "--no-videos",
-                      "--suite", "paper_tracks", "--methods", "parkour_only"])
+                      "--suite", str(tmp_path / "paper_tracks.yaml"), "--methods", "parkour_only"])
   rec = json.loads((out / "evaluation.json").read_text())["suites"]["paper_tracks"]
   assert rec["episodes"] == 5 and rec["num_envs"] == 2 and rec["episodes_per_world"] == 3
+  assert rec["distinct_tracks"] == 2
+  assert "only 2 distinct tracks (the bank holds 2)" in (out / "table1.md").read_text()
   assert rec["checkpoints"]["parkour"]["action_clip"] == 4.8  # the clip of the export's config.yaml
   assert rec["methods"]["parkour_only"]["summary"]["episodes"] == 5
   assert "5 episodes (the first 5 in schedule order of 2 worlds x 3 episodes each)" in (out / "table1.md").read_text()

@@ -13,7 +13,8 @@ methods: [selector, parkour_only, avoid_only, oracle, reach_avoid]
 table2: true                      # every MLP/LSTM x n x input cell, on table2_suite
 table2_suite: paper_tracks
 goal_radius: 0.5                  # m; reaching it ends the episode as a success
-skip_passed_waypoints: true       # the teacher's next waypoint stays ahead after a detour
+skip_passed_waypoints: true       # the teacher's next waypoint stays ahead after a detour:
+waypoint_skip_angle_deg: 45.0     # one more than 45 degrees off the track direction counts as passed too
 handover_max_speed: null          # m/s: avoid -> parkour only at or below this base speed (null: any speed, the paper)
 checkpoints:
   parkour: assets/policies/parkour_student/student.pt

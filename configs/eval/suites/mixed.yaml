@@ -10,7 +10,7 @@ terrain:
   kinds: [obstacle_track]
   num_levels: 6
   difficulties: [0.0, 0.125, 0.25, 0.5, 0.75, 1.0]
-  num_variants: 32
+  num_variants: 342               # 6 x 342 = 2052 tracks >= the GPU default of 1024 episodes: each on its own
   seed: 22
   terrain:
     max_boxes: 2

@@ -9,7 +9,7 @@ seed: 1001
 terrain:
   kinds: [obstacle_track]
   num_levels: 1
-  num_variants: 256
+  num_variants: 2048              # >= the GPU default of 1024 episodes: each one on a track of its own
   seed: 11
   terrain:
     max_boxes: 2

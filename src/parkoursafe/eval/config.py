@@ -86,6 +86,8 @@ class EvalConfig:
   env: ParkourEnvConfig = dataclasses.field(default_factory=ParkourEnvConfig)
   goal_radius: float = bounded(0.5, 0.01, None)  # m: success once the base is this close to the goal
   skip_passed_waypoints: bool = True  # a detour that passes a waypoint's x still advances the target
+  # ... and so does one that leaves it more than this angle off the track direction (90: only when passed)
+  waypoint_skip_angle_deg: float = bounded(90.0, 1.0, 90.0)
   # the rays the avoid policy acts on (avoid-only, the selectors, oracle, reach-avoid): the privileged
   # ray fan, or Depth2Ray's from the depth camera (the paper's deployment; checkpoints.depth2ray)
   avoid_rays: str = choice("privileged", AVOID_RAY_SOURCES)

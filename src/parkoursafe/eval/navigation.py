@@ -11,8 +11,9 @@ policy and the selectors all get their inputs) with what an evaluation needs on 
 - per-episode cost (Eq. 16 from the contact sensor: body collision + foot side collision +
   failure termination, the functions of `parkoursafe.envs.rewards`) and collision flag (trunk,
   thigh or calf touched the terrain at least once);
-- optionally (``skip_passed_waypoints``) a waypoint whose position along the track the robot has
-  passed counts as reached, so the teacher's heading targets stay ahead after an avoid detour.
+- optionally (``skip_passed_waypoints``) a waypoint the robot has left behind counts as reached: one it has
+  passed along the track, or one more than ``waypoint_skip_angle_deg`` to the side of the track direction
+  (`waypoint_passed`), so the teacher's heading targets stay ahead after an avoid detour.
 
 `run_method` rolls one method out until each world has finished its quota of episodes (the first
 ceil(E / N) of every world: a fixed quota per world keeps short, failed episodes from being
@@ -38,9 +39,30 @@ from parkoursafe.eval.methods import MethodUnavailable, NavigationMethod
 
 def episode_schedule(seed: int, num_terrains: int, num_envs: int, quota: int) -> np.ndarray:
   """(N, quota) bank indices: episode e = k * N + w (world w's k-th) gets ids[e] of one seeded
-  stream, so the first E episodes use the same terrains whatever N is."""
-  ids = np.random.default_rng([int(seed), 0x7A11]).integers(0, num_terrains, size=num_envs * quota)
+  stream, so the first E episodes use the same terrains whatever N is. The stream is a sequence of
+  seeded permutations of the bank: the first B episodes meet B distinct tracks. An episode is
+  deterministic, so a track drawn twice would repeat its outcome and shrink the CIs for nothing."""
+  rng = np.random.default_rng([int(seed), 0x7A11])
+  total = num_envs * quota
+  cycles = [rng.permutation(num_terrains) for _ in range(-(-total // num_terrains))]
+  ids = np.concatenate(cycles)[:total]
   return ids.reshape(quota, num_envs).T.copy()
+
+
+def waypoint_passed(base_xy: torch.Tensor, start_xy: torch.Tensor, goal_xy: torch.Tensor, target_xy: torch.Tensor,
+                    side_angle_deg: float = 90.0) -> torch.Tensor:
+  """(N,) bool: the robot has left its target waypoint behind, i.e. the waypoint lies more than `side_angle_deg`
+  off the track's direction (start -> goal) as seen from the robot. 90 degrees: the robot is past it along the
+  track. Less also skips a waypoint beside the robot: after an avoid detour 0.4 m off the track, the one 0.1 m
+  ahead would send the parkour policy into a sideways turn from rest, which it was never trained for."""
+  track = goal_xy - start_xy
+  unit = track / torch.linalg.norm(track, dim=1, keepdim=True).clamp(min=1e-6)
+  rel = target_xy - base_xy
+  ahead = (rel * unit).sum(dim=1)
+  beside = (rel[:, 0] * unit[:, 1] - rel[:, 1] * unit[:, 0]).abs()
+  if side_angle_deg >= 90.0:
+    return ahead < 0
+  return ahead < beside / math.tan(math.radians(side_angle_deg))
 
 
 def suite_env_config(cfg: EvalConfig, suite: SuiteConfig, num_envs: int) -> ParkourEnvConfig:
@@ -57,13 +79,14 @@ def suite_env_config(cfg: EvalConfig, suite: SuiteConfig, num_envs: int) -> Park
 
 class NavigationEvalEnv(ParkourEnv):
   def __init__(self, cfg: ParkourEnvConfig, schedule: np.ndarray, goal_radius: float, skip_passed_waypoints: bool,
-               device: str = "auto"):
+               device: str = "auto", waypoint_skip_angle_deg: float = 90.0):
     check_deterministic(cfg)
     if schedule.shape[0] != cfg.num_envs:
       raise ValueError(f"schedule has {schedule.shape[0]} rows for {cfg.num_envs} worlds")
     self._schedule_np = schedule
     self.goal_radius = float(goal_radius)
     self.skip_passed_waypoints = bool(skip_passed_waypoints)
+    self.waypoint_skip_angle_deg = float(waypoint_skip_angle_deg)
     self._eval_ready = False
     super().__init__(cfg, device=device)
 
@@ -104,11 +127,8 @@ class NavigationEvalEnv(ParkourEnv):
   def _task_step(self) -> None:
     if self.skip_passed_waypoints:  # before the base class's reach test, which then sees the new target
       start = self.bank_start[self.sim.world_terrain][:, :2]
-      track = self.goal_xy - start
-      unit = track / torch.linalg.norm(track, dim=1, keepdim=True).clamp(min=1e-6)
-      along = ((self.base_pos[:, :2] - start) * unit).sum(dim=1)
-      target_along = ((self.target_xy - start) * unit).sum(dim=1)
-      passed = (along > target_along) & (self.wp_idx < self.num_waypoints - 1)  # never skips the goal itself
+      passed = waypoint_passed(self.base_pos[:, :2], start, self.goal_xy, self.target_xy, self.waypoint_skip_angle_deg)
+      passed &= self.wp_idx < self.num_waypoints - 1  # never skips the goal itself
       self.wp_idx = self.wp_idx + passed.long()
       self._update_targets()
     super()._task_step()
@@ -266,7 +286,8 @@ def suite_worlds(cfg: EvalConfig, suite: SuiteConfig, episodes: int, device: str
   t = suite.terrain
   num_terrains = len(t.kinds) * t.num_levels * t.num_variants  # TerrainBank's size
   schedule = episode_schedule(suite.seed, num_terrains, num_envs, quota)
-  env = NavigationEvalEnv(env_cfg, schedule, cfg.goal_radius, cfg.skip_passed_waypoints, device=device)
+  env = NavigationEvalEnv(env_cfg, schedule, cfg.goal_radius, cfg.skip_passed_waypoints, device=device,
+                          waypoint_skip_angle_deg=cfg.waypoint_skip_angle_deg)
   max_steps = int(math.ceil(cfg.max_steps_factor * quota * (env.max_episode_length + 1)))
   return SuiteWorlds(env, quota, max_steps, PolicyCache(cfg.checkpoints, env, avoid_rays=cfg.avoid_rays), episodes)
 

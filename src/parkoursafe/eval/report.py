@@ -106,7 +106,7 @@ def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: 
   for r in results:
     s = summaries(r)
     lines += [f"## Suite `{r.suite.name}`", "", r.suite.description or "", "",
-              f"{episode_count_text(r)} per method, schedule seed {r.suite.seed}.", "",
+              f"{episode_count_text(r)} per method, schedule seed {r.suite.seed}; {tracks_text(r)}.", "",
               head, "|" + " --- |" * 10]
     for name in methods:
       paper = PAPER_TABLE1.get(name)
@@ -132,7 +132,7 @@ def table2_markdown(result: SuiteResult | None, suite_name: str) -> str:
   if result is None:
     return "\n".join(lines + [f"Suite `{suite_name}` was not evaluated, so no cell was run.", ""]) + "\n"
   s = summaries(result)
-  lines += [f"Suite `{result.suite.name}`: {episode_count_text(result)} per cell.", "",
+  lines += [f"Suite `{result.suite.name}`: {episode_count_text(result)} per cell; {tracks_text(result)}.", "",
             "| Model | History | " + " | ".join(INPUT_LABELS[i] for i in GRID_INPUTS) + " |", "|" + " --- |" * 5]
   reasons: dict[str, list[str]] = {}
   for model in GRID_MODELS:
@@ -198,12 +198,29 @@ def device_record(device: str) -> dict:
   return rec
 
 
+def distinct_tracks(r) -> int:
+  """How many different bank tracks the recorded episodes met (every method meets the same ones)."""
+  ep = next(iter(r.episodes.values()), None)
+  if ep is not None and len(ep["terrain"]):
+    return int(np.unique(ep["terrain"]).size)
+  return min(r.episode_count, int(r.bank.pos.shape[0]))
+
+
 def episode_count_text(r) -> str:
   """How many episodes a method ran: whole worlds, or the first E of them in schedule order."""
   e = r.episode_count
   if e == r.num_envs * r.quota:
     return f"{r.num_envs} worlds x {r.quota} episode(s) each"
   return f"{e} episodes (the first {e} in schedule order of {r.num_envs} worlds x {r.quota} episodes each)"
+
+
+def tracks_text(r) -> str:
+  """On how many distinct tracks: an episode is deterministic, so a track met twice only repeats its outcome."""
+  e, m = r.episode_count, distinct_tracks(r)
+  if m >= e:
+    return "every episode on a track of its own"
+  return (f"only {m} distinct tracks (the bank holds {int(r.bank.pos.shape[0])}): a repeated track repeats its "
+          f"outcome, so the CIs, which count {e} episodes, are too narrow")
 
 
 def json_record(cfg: EvalConfig, results: list[SuiteResult], methods: list[str], device: str, episodes: int,
@@ -213,7 +230,7 @@ def json_record(cfg: EvalConfig, results: list[SuiteResult], methods: list[str],
     s = summaries(r)
     suites[r.suite.name] = {
       "seed": r.suite.seed, "num_envs": r.num_envs, "episodes_per_world": r.quota,
-      "episodes": r.episode_count, "terrain": to_dict(r.suite.terrain),
+      "episodes": r.episode_count, "distinct_tracks": distinct_tracks(r), "terrain": to_dict(r.suite.terrain),
       "methods": {name: {"summary": s[name], "by_level": by_level(r, name), "seconds": r.seconds[name]} for name in s},
       "not_available": r.unavailable, "checkpoints": r.checkpoints}
   return _nan_to_none({
