@@ -110,3 +110,26 @@ def test_clip48_teacher_selector_cell_was_chosen_with_its_own_teacher(gated_name
   assert train.collect.parkour_policy == gated.checkpoints.parkour
   assert loop["eval_config"] == train.closed_loop.eval_config and loop["suite"] == "mixed_val"
   assert rec["metrics"].get("samples", {"horizon": 100})["horizon"] == train.samples.horizon
+
+
+def test_clip48_teacher_selector_grid_cells_match_their_names_and_target():
+  """Table II for the clip-4.8 teacher (configs/eval/teacher_clip48_grid_h200.yaml): every shipped cell is
+  the predictor its folder names, trained on the 200-step target, with the best theta of its own closed
+  loop; its LSTM n=50 cell is Table I's "ours"."""
+  from parkoursafe.eval.config import load_eval_config
+  from parkoursafe.selector.closed_loop import best_row
+
+  cfg = load_eval_config(ROOT / "configs" / "eval" / "teacher_clip48_grid_h200.yaml")
+  cells = {f"{m}_n{n}_ray": (m, n) for m in ("mlp", "lstm") for n in (50, 20, 10)}
+  for name, (model, n) in cells.items():
+    path = ROOT / cfg.checkpoints.selector_grid.format(model=model, n=n, input="ray") / "predictor.pt"
+    assert path.is_file(), name
+    _, theta, rec = load_predictor(path)
+    assert (rec["model"], rec["history"], rec["input"]) == (model, n, "ray"), name
+    assert rec["metrics"]["samples"]["horizon"] == 200, name
+    loop = rec["metrics"]["closed_loop"]
+    assert theta == loop["theta"] == best_row(loop["rows"])["theta"], name
+    assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == 1.2, name
+  ours = ROOT / cfg.checkpoints.selector / "predictor.pt"
+  assert ours.read_bytes() == (ROOT / cfg.checkpoints.selector_grid.format(model="lstm", n=50, input="ray") /
+                               "predictor.pt").read_bytes()
