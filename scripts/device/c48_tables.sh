@@ -23,11 +23,8 @@ grid=$RUNS/selector/c48_grid_h200
 python scripts/train_selector.py --config configs/train_selector_teacher_clip48_ray_h200_gpu.yaml --collect --grid --device "$dev" \
   --max-minutes "${SEL_MIN:-9}" ${SEL_EXTRA:-} --run-root "$RUNS/selector" --name c48_grid_h200 > "$OUT/selector.log" 2>&1
 stage "selector grid done (rc $?)"
-for c in "$grid"/cells/*/; do  # predictor (with its closed-loop theta) and result of each trained cell
-  [ -f "$c/predictor.pt" ] || continue
-  d=assets/policies/selector_teacher_clip48_h200/$(basename "$c"); mkdir -p "$d" && cp "$c/predictor.pt" "$c/result.json" "$d/"
-done
-cp "$grid"/results.md "$grid"/results.json assets/policies/selector_teacher_clip48_h200/ 2>/dev/null
+ship_selector_cells "$grid" assets/policies/selector_teacher_clip48_h200  # predictors with their closed-loop theta
+cp "$grid"/results.md "$grid"/results.json assets/policies/selector_teacher_clip48_h200/ 2>/dev/null  # every cell's result
 cp -r assets/policies/selector_teacher_clip48_h200 "$RUNS/shipped_grid_h200"
 timeout "${GRID_S:-300}" python scripts/evaluate.py --config configs/eval/teacher_clip48_grid_h200.yaml --device "$dev" --methods table2 \
   --suite paper_tracks --episodes "${GRID_EPISODES:-1024}" --no-videos --out "$RUNS/results_grid_h200" > "$OUT/evaluate_grid.log" 2>&1

@@ -32,11 +32,12 @@ save_student() {
   python -c "import sys; from parkoursafe.rl.student import save_deployable_student as s; s(sys.argv[1], sys.argv[2])" \
     "$(ls -1v "$1"/model_*.pt | tail -1)" "$2"
 }
-# ship_selector_cells GRID_RUN: each trained cell's predictor.pt into assets/policies/selector/<cell>/
+# ship_selector_cells GRID_RUN [DEST]: each trained cell's predictor.pt (its record and theta inside) into
+# DEST/<cell>/ (default assets/policies/selector)
 ship_selector_cells() {
-  local c n
+  local c n dest=${2:-assets/policies/selector}
   for c in "$1"/cells/*/; do
-    n=$(basename "$c"); [ -f "$c/predictor.pt" ] && mkdir -p "assets/policies/selector/$n" && cp "$c/predictor.pt" "assets/policies/selector/$n/"
+    n=$(basename "$c"); [ -f "$c/predictor.pt" ] && mkdir -p "$dest/$n" && cp "$c/predictor.pt" "$dest/$n/"
   done
   return 0
 }

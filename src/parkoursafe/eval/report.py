@@ -203,7 +203,7 @@ def distinct_tracks(r) -> int:
   ep = next(iter(r.episodes.values()), None)
   if ep is not None and len(ep["terrain"]):
     return int(np.unique(ep["terrain"]).size)
-  return min(r.episode_count, int(r.bank.pos.shape[0]))
+  return min(r.episode_count, len(r.bank))
 
 
 def episode_count_text(r) -> str:
@@ -219,7 +219,7 @@ def tracks_text(r) -> str:
   e, m = r.episode_count, distinct_tracks(r)
   if m >= e:
     return "every episode on a track of its own"
-  return (f"only {m} distinct tracks (the bank holds {int(r.bank.pos.shape[0])}): a repeated track repeats its "
+  return (f"only {m} distinct tracks (the bank holds {len(r.bank)}): a repeated track repeats its "
           f"outcome, so the CIs, which count {e} episodes, are too narrow")
 
 
