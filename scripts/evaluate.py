@@ -33,7 +33,8 @@ def parse_args(argv=None):
   ap.add_argument("--suite", default=None,
                   help="comma-separated suite names (configs/eval/suites/<name>.yaml) or paths")
   ap.add_argument("--methods", default=None,
-                  help="comma-separated: parkour_only, avoid_only, selector, oracle, reach_avoid, selector/<cell>, "
+                  help="comma-separated: parkour_only, avoid_only, selector, oracle, oracle/<d>m (sees d m ahead), "
+                       "reach_avoid, selector/<cell>, "
                        "or the sets table1, baselines, table2 (default: the config's methods, plus the grid if table2)")
   ap.add_argument("--episodes", type=int, default=None, help="episodes per method and suite (default: by device)")
   ap.add_argument("--device", default=None, help="cpu | cuda | cuda:N | auto (default: the config's)")
@@ -44,6 +45,9 @@ def parse_args(argv=None):
   ap.add_argument("--handover-max-speed", type=float, default=None,
                   help="m/s: hand a world from avoid back to parkour only at or below this base speed "
                        "(default: the config's handover_max_speed; none: the paper's ungated switch)")
+  ap.add_argument("--handover-blend-steps", type=int, default=None,
+                  help="policy steps over which a switching method's action moves from one policy's to the other's "
+                       "after a switch (default: the config's handover_blend_steps; 0: the paper's instant switch)")
   ap.add_argument("--selector-theta", type=float, default=None,
                   help="act on this theta for \"selector\" instead of its trained one (a closed-loop sweep; "
                        "default: the config's selector_theta, null: the trained theta)")
@@ -97,6 +101,9 @@ def main(argv=None) -> dict:
   if args.handover_max_speed is not None:
     cfg = dataclasses.replace(cfg, handover_max_speed=args.handover_max_speed)
     validate(cfg, "--handover-max-speed")
+  if args.handover_blend_steps is not None:
+    cfg = dataclasses.replace(cfg, handover_blend_steps=args.handover_blend_steps)
+    validate(cfg, "--handover-blend-steps")
   if args.selector_theta is not None:
     cfg = dataclasses.replace(cfg, selector_theta=args.selector_theta)
   device = resolve_device(args.device or cfg.device)

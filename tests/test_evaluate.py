@@ -5,6 +5,8 @@ deterministic-config check, method names, tables, the APNG writer and the bar ch
 from __future__ import annotations
 
 import dataclasses
+import math
+from types import SimpleNamespace
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +17,8 @@ from parkoursafe.envs.parkour import DomainRandConfig, ParkourEnvConfig
 from parkoursafe.eval.config import (CheckpointsConfig, EvalConfig, all_grid_cells, check_deterministic, load_eval_config,
                                      load_suite)
 from parkoursafe.eval.episodes import PolicyUsageTracker, outcome_of, summarize
-from parkoursafe.eval.methods import selector_checkpoint
-from parkoursafe.eval.navigation import episode_schedule
+from parkoursafe.eval.methods import oracle_lookahead, selector_checkpoint
+from parkoursafe.eval.navigation import box_gap_ahead, episode_schedule
 from parkoursafe.eval.plots import bar_chart_ci
 from parkoursafe.eval.video import apng_frame_count, write_apng
 from parkoursafe.sensors.viz import read_png
@@ -34,17 +36,32 @@ def test_usage_tracker_on_a_hand_built_trace():
   tr = PolicyUsageTracker(2, "cpu")
   ended = []
   for t, active in enumerate(trace):
-    tr.record(torch.tensor(active))
+    tr.record(torch.tensor(active), torch.tensor([0.5 * t, 10.0 + t]))  # base x of each world at step t
     if t in done_at:
       done = torch.tensor(done_at[t])
       got = tr.take(done)
       ended += [(w, got["parkour_share"][w].item(), got["avoid_share"][w].item(), got["switches"][w].item(),
-                 got["policy_steps"][w].item()) for w in range(2) if done[w]]
-  assert ended[0] == (1, 0.0, 1.0, 0, 3)
-  assert ended[1][0] == 0 and ended[1][1:3] == pytest.approx((0.6, 0.4)) and ended[1][3:] == (2, 5)
+                 got["policy_steps"][w].item(), got["first_avoid_x"][w].item()) for w in range(2) if done[w]]
+  assert ended[0] == (1, 0.0, 1.0, 0, 3, 10.0)  # on avoid from its first step, at x = 10
+  assert ended[1][0] == 0 and ended[1][1:3] == pytest.approx((0.6, 0.4)) and ended[1][3:] == (2, 5, 1.0)
+  # world 1's second episode: avoid first acted at step 4 (x = 14); world 0's is cleared
+  assert tr.first_avoid_x[1].item() == 14.0 and np.isnan(tr.first_avoid_x[0].item())
   # world 1's second episode so far: parkour then avoid = one switch (its first decision is not a switch)
   assert tr.switches.tolist()[1] == 1 and tr.steps[1].tolist() == [1, 1]
   assert tr.prev.tolist() == [-1, 1]  # world 0 was cleared by its episode end
+
+
+def test_box_gap_ahead_by_hand():
+  """Track 0: boxes spanning x 3.0-3.4 and 5.0-6.0; track 1: one inactive box. The gap is to the near edge of
+  the nearest box whose far edge is ahead; beside a box it is negative; no box ahead or no x: NaN."""
+  bank = SimpleNamespace(pos=np.array([[[3.2, 0, 0], [5.5, 0, 0]], [[4.0, 0, 0], [0, 0, 0]]]),
+                         half=np.array([[[0.2, 0.3, 0.5], [0.5, 0.3, 0.5]], [[0.2, 0.3, 0.5], [0, 0, 0]]]),
+                         active=np.array([[True, True], [False, False]]))
+  terrain = np.array([0, 0, 0, 0, 1, 0])
+  x = np.array([1.0, 3.1, 3.5, 7.0, 1.0, np.nan])
+  gap = box_gap_ahead(bank, terrain, x)
+  np.testing.assert_allclose(gap[:3], [2.0, -0.1, 1.5])
+  assert np.isnan(gap[3:]).all()
 
 
 def test_outcomes_and_summary_by_hand():
@@ -139,6 +156,11 @@ def test_method_names_and_checkpoint_paths():
   methods, grid = mod.method_list("table1,oracle,selector/mlp_n10_ray", EvalConfig())
   assert methods == ["selector", "parkour_only", "avoid_only", "oracle"] and grid == ["selector/mlp_n10_ray"]
   assert mod.method_list("table2", EvalConfig())[1] == cells
+  assert oracle_lookahead("oracle") == math.inf and oracle_lookahead("oracle/2.5m") == 2.5
+  assert oracle_lookahead("selector") is None and oracle_lookahead("oracle_x") is None
+  for bad in ("oracle/2.5", "oracle/-1m", "oracle/0m", "oracle/abcm", "oracle/infm"):
+    with pytest.raises(ValueError, match="oracle/<d>m"):
+      oracle_lookahead(bad)
 
 
 def test_tables_show_unavailable_methods_and_the_paper(tmp_path):

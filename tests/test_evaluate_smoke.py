@@ -86,6 +86,9 @@ def test_cpu_smoke_evaluation_writes_every_output(tmp_path):
   assert {r["outcome"] for r in rows} <= {"success", "fall", "stall", "timeout"}
   avoid = [r for r in rows if r["method"] == "avoid_only"]
   assert all(float(r["avoid_share"]) == 1.0 and int(r["switches"]) == 0 for r in avoid)
+  # avoid acts from the start, ~3.0-5.2 m (minus half a box) before the box; parkour-only never hands over
+  assert all(2.5 < float(r["first_avoid_gap_m"]) < 5.2 for r in avoid if r["suite"] == "paper_tracks")
+  assert all(r["first_avoid_gap_m"] == "" for r in rows if r["method"] == "parkour_only")
 
   rec = json.loads((out / "evaluation.json").read_text())
   s = rec["suites"]["paper_tracks"]
@@ -156,7 +159,7 @@ def test_avoid_on_depth2ray_rays(tmp_path):
   out = tmp_path / "out"
   load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "2", "--out", str(out), "--no-videos",
                       "--suite", "paper_tracks", "--methods", "avoid_only,reach_avoid", "--avoid-rays", "depth2ray",
-                      "--handover-max-speed", "1.5"])
+                      "--handover-max-speed", "1.5", "--handover-blend-steps", "3"])
   rec = json.loads((out / "evaluation.json").read_text())
   s = rec["suites"]["paper_tracks"]
   assert s["methods"]["avoid_only"]["summary"]["episodes"] == 2 and s["methods"]["reach_avoid"]["summary"]["episodes"] == 2
@@ -165,6 +168,10 @@ def test_avoid_on_depth2ray_rays(tmp_path):
   t1 = (out / "table1.md").read_text()
   assert "Depth2Ray's rays predicted from the depth camera (the paper's deployment) (`avoid_rays: depth2ray`)" in t1
   assert rec["config"]["handover_max_speed"] == 1.5 and "at or below 1.5 m/s of base speed" in t1
+  assert rec["config"]["handover_blend_steps"] == 3 and "over 3 steps (`handover_blend_steps`)" in t1
+  with pytest.raises(ConfigError, match="handover_blend_steps"):
+    load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "1", "--out", str(out),
+                        "--handover-blend-steps", "-1"])
   with pytest.raises(ConfigError, match="handover_max_speed"):
     load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "1", "--out", str(out),
                         "--handover-max-speed", "-1"])

@@ -15,7 +15,8 @@ from parkoursafe.selector import dataset as D
 from parkoursafe.selector.config import Cell, GridConfig, grid_cells, parse_cell
 from parkoursafe.selector.features import FeatureExtractor
 from parkoursafe.selector.predictors import LSTMPredictor, MLPPredictor, make_predictor
-from parkoursafe.selector.runtime import HandoverGate, ReachAvoidSelector, WindowBuffer, box_tops, hysteresis_rule
+from parkoursafe.selector.runtime import (HandoverGate, ReachAvoidSelector, WindowBuffer, blend_weight, box_tops,
+                                         hysteresis_rule)
 from parkoursafe.selector.train import choose_threshold
 
 
@@ -225,6 +226,31 @@ def test_handover_gate_holds_a_fast_world_on_avoid():
   assert sel.active.tolist() == [0, 1, 1]
   with pytest.raises(ValueError, match="max_speed"):
     HandoverGate(-1.0, lambda: speed)
+
+
+def test_blend_weight_and_blended_switch_by_hand():
+  """blend_steps k: the parkour weight moves 1/k per step towards the decision, a reset world starts at its
+  decision, and the executed action is w * parkour + (1 - w) * avoid (parkour acts 1, avoid -1)."""
+  w = blend_weight(torch.tensor([1.0, 0.0, 0.5, 1.0]), torch.tensor([False, True, True, False]),
+                   torch.tensor([False, False, False, True]), 4)
+  assert w.tolist() == [0.75, 0.25, 0.75, 0.0]
+  angles = np.radians([-20.0, 0.0, 20.0])
+  near, clear = torch.log2(torch.full((2, 3), 0.5)), torch.log2(torch.full((2, 3), 6.0))
+  sel = ReachAvoidSelector(_Const(1.0), _Const(-1.0), angles, FeatureExtractor("ray"), safe_distance=1.0,
+                           blend_steps=4)
+  sel.reset(torch.ones(2, dtype=torch.bool))
+  assert sel.act(TensorDict({"rays": clear}, batch_size=[2]))[:, 0].tolist() == [1.0, 1.0]  # fresh: no blend
+  executed = [sel.act(TensorDict({"rays": near}, batch_size=[2]))[0, 0].item() for _ in range(5)]
+  assert executed == pytest.approx([0.5, 0.0, -0.5, -1.0, -1.0])  # w: 0.75, 0.5, 0.25, 0, 0
+  assert sel.active.tolist() == [1, 1], "the decision switches at once; only the action is blended"
+  sel.reset(torch.tensor([True, False]))
+  a = sel.act(TensorDict({"rays": clear}, batch_size=[2]))[:, 0]
+  assert a.tolist() == pytest.approx([1.0, -0.5]), "a new episode starts unblended; world 1 moves back"
+  instant = ReachAvoidSelector(_Const(1.0), _Const(-1.0), angles, FeatureExtractor("ray"), safe_distance=1.0)
+  instant.act(TensorDict({"rays": clear}, batch_size=[2]))
+  assert instant.act(TensorDict({"rays": near}, batch_size=[2]))[:, 0].tolist() == [-1.0, -1.0]
+  with pytest.raises(ValueError, match="blend_steps"):
+    ReachAvoidSelector(_Const(1.0), _Const(-1.0), angles, FeatureExtractor("ray"), blend_steps=-1)
 
 
 def test_box_tops_of_rotated_boxes():

@@ -178,6 +178,13 @@ def test_oracle_knows_the_next_obstacle(env, policy_files):
   height = (bank.pos[terrain, :, 2] + bank.half[terrain, :, 2])[:, 0]  # one upright box per track
   assert set(np.round(height, 3)) <= {0.2, 1.0}
   assert oracle.next_obstacle_feasible().tolist() == (height <= 0.45).tolist()
+  # an oracle that sees d m ahead (eval method "oracle/<d>m") ignores a tall box whose near edge is farther
+  gap = bank.pos[terrain, 0, 0] - bank.half[terrain, 0, 0] - env.base_pos[:, 0].numpy()
+  tall = height > 0.45
+  assert tall.any(), "a tall box must occur for this check to mean anything"
+  for d in (gap[tall].min() - 0.05, gap[tall].min() + 0.05):  # the nearest tall box just out of / in sight
+    short = OracleSelector(env, parkour, AvoidPolicy(AVOID), climbable_height=0.45, lookahead=float(d))
+    assert short.next_obstacle_feasible().tolist() == (~tall | (gap >= d)).tolist(), d
   # behind the box there is no obstacle ahead: parkour everywhere
   saved = env.base_pos[:, 0].clone()
   env.base_pos[:, 0] = 7.9

@@ -94,6 +94,9 @@ class EvalConfig:
   # m/s: the switching methods hand a world from avoid back to parkour only at or below this planar base
   # speed (selector.runtime.HandoverGate); null: no gate, the paper's rule
   handover_max_speed: float | None = bounded(None, 0.0, None)
+  # policy steps over which a switching method's executed action moves from one policy's to the other's
+  # after a switch (selector.runtime.blended_action); 0: the instant switch of the paper
+  handover_blend_steps: int = bounded(0, 0, 100)
   # Table I "ours": act on this theta instead of the one trained with the predictor (null: the trained one);
   # for sweeping theta in closed loop on validation tracks
   selector_theta: float | None = None

@@ -20,31 +20,38 @@ OUTCOMES = ("success", "fall", "stall", "timeout")
 class PolicyUsageTracker:
   """Policy steps per policy and switches, per world, for the episode each world is running.
 
-  Call `record(active)` once per policy step with the policies that acted, then `take(done)` for
-  the worlds whose episode ended in that step (it returns their counts and clears them). The
-  first decision of an episode is not a switch."""
+  Call `record(active, base_x)` once per policy step with the policies that acted (and the base x they
+  acted at), then `take(done)` for the worlds whose episode ended in that step (it returns their counts
+  and clears them). The first decision of an episode is not a switch. `first_avoid_x` is the base x at
+  the avoid policy's first step of the episode (NaN before it): how much room a hand-over left."""
 
   def __init__(self, num_envs: int, device):
     self.steps = torch.zeros(num_envs, 2, dtype=torch.long, device=device)  # (parkour, avoid)
     self.switches = torch.zeros(num_envs, dtype=torch.long, device=device)
     self.prev = torch.full((num_envs,), -1, dtype=torch.long, device=device)
+    self.first_avoid_x = torch.full((num_envs,), float("nan"), device=device)
 
-  def record(self, active: torch.Tensor) -> None:
+  def record(self, active: torch.Tensor, base_x: torch.Tensor | None = None) -> None:
     active = active.long()
     self.switches += ((self.prev >= 0) & (active != self.prev)).long()
     self.steps += torch.stack([active == 0, active == 1], dim=1).long()
     self.prev = active.clone()
+    if base_x is not None:
+      first = (active == 1) & torch.isnan(self.first_avoid_x)
+      self.first_avoid_x = torch.where(first, base_x.to(self.first_avoid_x.dtype), self.first_avoid_x)
 
   def reset(self, mask: torch.Tensor) -> None:
     self.steps.masked_fill_(mask[:, None], 0)
     self.switches.masked_fill_(mask, 0)
     self.prev.masked_fill_(mask, -1)
+    self.first_avoid_x.masked_fill_(mask, float("nan"))
 
   def take(self, done: torch.Tensor) -> dict[str, torch.Tensor]:
     """Counts of the episodes ending now (all worlds; read the `done` entries), then clears them."""
     steps = self.steps.sum(dim=1).clamp(min=1).float()
     out = {"parkour_share": self.steps[:, 0].float() / steps, "avoid_share": self.steps[:, 1].float() / steps,
-           "switches": self.switches.clone(), "policy_steps": self.steps.sum(dim=1)}
+           "switches": self.switches.clone(), "policy_steps": self.steps.sum(dim=1),
+           "first_avoid_x": self.first_avoid_x.clone()}
     self.reset(done)
     return out
 

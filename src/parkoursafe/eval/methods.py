@@ -155,31 +155,36 @@ def handover_gate(env, max_speed: float | None):
 
 
 def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env,
-                 handover_max_speed: float | None = None, selector_theta: float | None = None) -> NavigationMethod:
-  """A method by name: parkour_only, avoid_only, selector (Table I "ours"), oracle, reach_avoid,
-  or a Table II cell ``selector/<model>_n<n>_<input>``. Raises MethodUnavailable. `handover_max_speed`
-  (m/s) gates every switching method's avoid -> parkour hand-over (`HandoverGate`); `selector_theta`
-  replaces the trained theta of "selector" (the grid cells keep theirs)."""
+                 handover_max_speed: float | None = None, selector_theta: float | None = None,
+                 blend_steps: int = 0) -> NavigationMethod:
+  """A method by name: parkour_only, avoid_only, selector (Table I "ours"), oracle (or oracle/<d>m: it sees
+  only d m ahead), reach_avoid, or a Table II cell ``selector/<model>_n<n>_<input>``. Raises
+  MethodUnavailable. `handover_max_speed` (m/s) gates every switching method's avoid -> parkour hand-over
+  (`HandoverGate`); `selector_theta` replaces the trained theta of "selector" (the grid cells keep theirs);
+  `blend_steps` blends the actions after a switch (`SwitchingRuntime`)."""
   n, dev = env.num_envs, env.device
   if name == "parkour_only":
     return ParkourOnly(policies.get("parkour"), n, dev)
   if name == "avoid_only":
     return AvoidOnly(policies.get("avoid"), n, dev)
-  if name not in ("selector", "oracle", "reach_avoid") and not name.startswith("selector/"):
-    raise ValueError(f"unknown method {name!r}: use parkour_only, avoid_only, selector, oracle, reach_avoid "
-                     f"or selector/<model>_n<n>_<input>")
+  lookahead = oracle_lookahead(name)
+  if name not in ("selector", "reach_avoid") and lookahead is None and not name.startswith("selector/"):
+    raise ValueError(f"unknown method {name!r}: use parkour_only, avoid_only, selector, oracle, oracle/<d>m, "
+                     f"reach_avoid or selector/<model>_n<n>_<input>")
   parkour, avoid = policies.get("parkour"), policies.get("avoid")
   from parkoursafe.selector import runtime
   from parkoursafe.selector.features import FeatureExtractor, RefreshClock
 
   gate = handover_gate(env, handover_max_speed)
-  if name == "oracle":
-    return runtime.OracleSelector(env, parkour, avoid, name=name, gate=gate)
+  if lookahead is not None:
+    return runtime.OracleSelector(env, parkour, avoid, lookahead=lookahead, name=name, gate=gate,
+                                  blend_steps=blend_steps)
   if name == "reach_avoid":  # its distance check reads the rays the avoid policy acts on
     rays = FeatureExtractor("ray")
     if policies.avoid_rays == "depth2ray":
       rays = FeatureExtractor("depth_image", depth2ray=policies.get("depth2ray"), camera=env.depth_camera)
-    return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, rays, name=name, gate=gate)
+    return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, rays, name=name, gate=gate,
+                                      blend_steps=blend_steps)
   path = checkpoint_file(selector_checkpoint(name, ckpts), "selector predictor",
                          "train it: scripts/train_selector.py (one cell, or --grid for Table II)")
   from parkoursafe.selector.train import load_predictor
@@ -197,7 +202,27 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
     record.update(theta=float(selector_theta), theta_trained=theta)
     theta = float(selector_theta)
   policies.records[name] = record
-  return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name, gate=gate)
+  return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name, gate=gate,
+                                blend_steps=blend_steps)
+
+
+def oracle_lookahead(name: str) -> float | None:
+  """The oracle's lookahead in m: "oracle" sees the whole track (it switches at once when the next box is too
+  tall), "oracle/<d>m" only d m ahead, so it hands over to avoid d m before the box's near edge (a sweep of
+  the room the avoid policy needs); None for every other method name."""
+  if name == "oracle":
+    return math.inf
+  if not name.startswith("oracle/"):
+    return None
+  text = name[len("oracle/"):]
+  try:
+    d = float(text[:-1]) if text.endswith("m") else math.nan
+  except ValueError:
+    d = math.nan
+  if not (math.isfinite(d) and d > 0):
+    raise ValueError(f"method {name!r}: the oracle's lookahead must read oracle/<d>m with d > 0 metres, "
+                     f"e.g. oracle/2.5m")
+  return d
 
 
 def selector_checkpoint(name: str, ckpts: CheckpointsConfig) -> str:

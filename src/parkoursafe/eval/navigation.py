@@ -211,7 +211,7 @@ def run_method(env: NavigationEvalEnv, method: NavigationMethod, quota: int, max
   for step in range(max_steps):
     actions = method.act(obs)
     active = method.active
-    usage.record(active)
+    usage.record(active, env.base_pos[:, 0])
     obs, _, dones, extras = env.step(actions)
     if recorder is not None and not recorder.finished and (step + 1) % recorder.every == 0:
       recorder.record(env, active)
@@ -239,7 +239,18 @@ def run_method(env: NavigationEvalEnv, method: NavigationMethod, quota: int, max
       raise ValueError(f"episodes = {episodes}: expected 1..{n * quota} (worlds x quota)")
     ep = {k: v[:episodes] for k, v in ep.items()}
   ep["outcome"] = outcome_of(ep["success"].astype(bool), ep["fell"].astype(bool), ep["stalled"].astype(bool))
+  ep["first_avoid_gap"] = box_gap_ahead(env.bank, ep["terrain"], ep.pop("first_avoid_x"))
   return ep
+
+
+def box_gap_ahead(bank, terrain: np.ndarray, x: np.ndarray) -> np.ndarray:
+  """(E,) m from x to the near edge of the nearest active box of track `terrain` whose far edge lies
+  ahead of x (negative: x is beside or on that box); NaN where x is NaN or no box lies ahead."""
+  near = bank.pos[terrain, :, 0] - bank.half[terrain, :, 0]
+  far = bank.pos[terrain, :, 0] + bank.half[terrain, :, 0]
+  ahead = bank.active[terrain] & (far > x[:, None])
+  gap = np.where(ahead, near - x[:, None], np.inf).min(axis=1)
+  return np.where(np.isfinite(gap), gap, np.nan)
 
 
 def obstacle_heights(bank) -> np.ndarray:
@@ -301,7 +312,8 @@ def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], epis
   result = SuiteResult(suite, env.num_envs, quota, {}, {}, {}, {}, env.bank, {}, worlds.episodes)
   for name in methods:
     try:
-      method = build_method(name, policies, cfg.checkpoints, env, cfg.handover_max_speed, cfg.selector_theta)
+      method = build_method(name, policies, cfg.checkpoints, env, cfg.handover_max_speed, cfg.selector_theta,
+                             cfg.handover_blend_steps)
     except MethodUnavailable as e:
       result.unavailable[name] = str(e)
       log(f"[{suite.name}] {name}: NOT AVAILABLE: {e}")

@@ -90,7 +90,8 @@ AVOID_RAYS = {"privileged": "the privileged 2-D ray fan",
 
 
 def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: str = "privileged",
-                    handover_max_speed: float | None = None, selector_theta: float | None = None) -> str:
+                    handover_max_speed: float | None = None, selector_theta: float | None = None,
+                    blend_steps: int = 0) -> str:
   gate = ("The switching methods hand a world from avoid back to parkour only at or below "
           f"{handover_max_speed:g} m/s of base speed (`handover_max_speed`)." if handover_max_speed is not None else
           "The switching methods hand over at any speed (`handover_max_speed: null`, the paper's rule).")
@@ -100,6 +101,8 @@ def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: 
            f"The avoid policy acts on {AVOID_RAYS[avoid_rays]} (`avoid_rays: {avoid_rays}`).", gate,
            *([f"\"Ours\" acts on theta = {selector_theta:g}, not its trained theta (`selector_theta`)."]
              if selector_theta is not None else []),
+           *([f"After a switch the executed action moves to the new policy's over {blend_steps} steps "
+              f"(`handover_blend_steps`)."] if blend_steps else []),
            PAPER_NOTE, ""]
   head = ("| Method | Success rate | Avg. completion time (s) | Collision rate | Episode cost (Eq. 16) | "
           "Time in parkour | Switches / episode | Episodes | Paper success | Paper time |")
@@ -159,7 +162,11 @@ def table2_markdown(result: SuiteResult | None, suite_name: str) -> str:
 # ------------------------------------------------------------------------------------------ CSV and JSON
 CSV_COLUMNS = ("suite", "method", "episode", "world", "slot", "terrain", "level", "obstacle_height_m", "outcome",
                "success", "completion_time_s", "episode_time_s", "collided", "cost", "parkour_share", "avoid_share", "switches",
-               "policy_steps", "progress_m")
+               "policy_steps", "progress_m", "first_avoid_gap_m")
+
+
+def _blank_nan(x: float) -> str:
+  return f"{x:.3f}" if math.isfinite(x) else ""
 
 
 def write_episodes_csv(results: list[SuiteResult], path: Path) -> Path:
@@ -177,7 +184,7 @@ def write_episodes_csv(results: list[SuiteResult], path: Path) -> Path:
                       int(ok), f"{t:.3f}" if ok else "", f"{t:.3f}", int(bool(ep["collided"][i])),
                       f"{ep['cost'][i]:.1f}",
                       f"{ep['parkour_share'][i]:.4f}", f"{ep['avoid_share'][i]:.4f}", int(ep["switches"][i]),
-                      int(ep["policy_steps"][i]), f"{ep['progress'][i]:.3f}"])
+                      int(ep["policy_steps"][i]), f"{ep['progress'][i]:.3f}", _blank_nan(ep["first_avoid_gap"][i])])
   return path
 
 
@@ -296,7 +303,7 @@ def write_outputs(cfg: EvalConfig, results: list[SuiteResult], methods: list[str
            "json": out / "evaluation.json", "plot": out / "success_time.png"}
   note = (f"**Partial: suite(s) {', '.join(f'`{n}`' for n in pending)} not evaluated yet.**\n\n" if pending else "")
   paths["table1"].write_text(note + table1_markdown(results, table1_methods, cfg.avoid_rays, cfg.handover_max_speed,
-                                                           cfg.selector_theta))
+                                                           cfg.selector_theta, cfg.handover_blend_steps))
   paths["table2"].write_text(note + table2_markdown(t2, cfg.table2_suite))
   write_episodes_csv(results, paths["csv"])
   bar_chart(results, table1_methods, paths["plot"])

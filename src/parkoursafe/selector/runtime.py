@@ -5,7 +5,8 @@ Every method here is a `NavigationMethod` (common interface of evaluation): ``na
 on the same `SwitchingRuntime`: at every step BOTH policies act on the observation, so their recurrent
 states keep advancing and a switch is seamless, and the executed action is picked per world with
 torch.where: a decision made on observation t controls the action of step t (control changes hands
-within one policy step). No host<->device sync in `act`.
+within one policy step; with `blend_steps` k > 0 it moves over k steps instead, which measured worse:
+results/cpu_teacher_clip48_handover/). No host<->device sync in `act`.
 
   PolicySelector      Eq. 18: a per-world history of the last n distinct frames (updated only when a new
                       frame arrives, padded with the episode's first frame after a reset, as the dataset's
@@ -88,14 +89,21 @@ class HandoverGate:
 
 class SwitchingRuntime:
   """Both policies act every step; `decide(obs) -> (N,) bool use_parkour` picks per world, and the
-  optional `gate` (HandoverGate) may hold a world on avoid."""
+  optional `gate` (HandoverGate) may hold a world on avoid. With `blend_steps` k > 0 the executed action
+  moves from one policy's to the other's over k steps after a switch (`blended_action`); 0 is the
+  paper's instant switch."""
 
   name = "switching"
 
-  def __init__(self, parkour, avoid, name: str | None = None, gate: HandoverGate | None = None):
+  def __init__(self, parkour, avoid, name: str | None = None, gate: HandoverGate | None = None,
+               blend_steps: int = 0):
     self.parkour, self.avoid = parkour, avoid
     self.name = name or self.name
     self.gate = gate
+    if blend_steps < 0:
+      raise ValueError(f"blend_steps must be >= 0, got {blend_steps}")
+    self.blend_steps = int(blend_steps)
+    self.parkour_weight: torch.Tensor | None = None  # (N,) share of the parkour action in the executed one
     self.active: torch.Tensor | None = None
     # (N,) bool: worlds not acted on since their reset (all of them before the first act); `decide` reads it
     # (a first decision of an episode), the gate frees them, and act clears it after
@@ -116,15 +124,34 @@ class SwitchingRuntime:
     use_parkour = self.decide(obs)
     if self.gate is not None and self.active is not None:
       use_parkour = self.gate(use_parkour, (self.active == AVOID) & ~self._fresh)
-    self._fresh.zero_()
     self.active = torch.where(use_parkour, PARKOUR, AVOID)
-    return torch.where(use_parkour[:, None], a_parkour, a_avoid)
+    if self.blend_steps == 0:
+      self._fresh.zero_()
+      return torch.where(use_parkour[:, None], a_parkour, a_avoid)
+    prev = self.parkour_weight if self.parkour_weight is not None else use_parkour.float()
+    self.parkour_weight = blend_weight(prev, use_parkour, self._fresh, self.blend_steps)
+    self._fresh.zero_()
+    return blended_action(a_parkour, a_avoid, self.parkour_weight)
 
   def decide(self, obs: TensorDict) -> torch.Tensor:
     raise NotImplementedError
 
   def _on_reset(self, mask: torch.Tensor) -> None:
     pass
+
+
+def blend_weight(prev: torch.Tensor, use_parkour: torch.Tensor, fresh: torch.Tensor, steps: int) -> torch.Tensor:
+  """(N,) parkour weight after one step: it moves 1/steps towards the decision (1 parkour, 0 avoid); a
+  world just reset starts at its decision."""
+  target = use_parkour.to(prev.dtype)
+  step = torch.clamp(target - prev, -1.0 / steps, 1.0 / steps)
+  return torch.where(fresh, target, prev + step)
+
+
+def blended_action(a_parkour: torch.Tensor, a_avoid: torch.Tensor, parkour_weight: torch.Tensor) -> torch.Tensor:
+  """(N, 12) w * a_parkour + (1 - w) * a_avoid per world."""
+  w = parkour_weight[:, None]
+  return w * a_parkour + (1.0 - w) * a_avoid
 
 
 def hysteresis_rule(value: torch.Tensor, theta: float, h: float, on_parkour: torch.Tensor,
@@ -144,8 +171,9 @@ class PolicySelector(SwitchingRuntime):
   name = "selector"
 
   def __init__(self, parkour, avoid, predictor, theta: float, features: FeatureExtractor, clock: RefreshClock,
-               hysteresis: float = 0.0, name: str | None = None, gate: HandoverGate | None = None):
-    super().__init__(parkour, avoid, name, gate)
+               hysteresis: float = 0.0, name: str | None = None, gate: HandoverGate | None = None,
+               blend_steps: int = 0):
+    super().__init__(parkour, avoid, name, gate, blend_steps)
     self.predictor = predictor.eval()
     self.theta, self.hysteresis = float(theta), float(hysteresis)
     if not math.isfinite(self.theta) and self.hysteresis > 0:
@@ -156,7 +184,7 @@ class PolicySelector(SwitchingRuntime):
 
   @classmethod
   def from_file(cls, path, parkour, avoid, env, depth2ray=None, hysteresis: float = 0.0, name: str | None = None,
-                gate: HandoverGate | None = None):
+                gate: HandoverGate | None = None, blend_steps: int = 0):
     """A selector from a trained cell's predictor.pt (its input kind, n and theta), on `env`'s frame clock."""
     from parkoursafe.selector.train import load_predictor
 
@@ -164,7 +192,7 @@ class PolicySelector(SwitchingRuntime):
     features = FeatureExtractor(record["input"], parkour=parkour if record["input"] == "depth_latent" else None,
                                 depth2ray=depth2ray, camera=getattr(env, "depth_camera", None))
     return cls(parkour, avoid, predictor, theta, features, RefreshClock(env), hysteresis,
-               name or f"selector_{record['model']}_n{record['history']}_{record['input']}", gate)
+               name or f"selector_{record['model']}_n{record['history']}_{record['input']}", gate, blend_steps)
 
   def _lazy(self, x: torch.Tensor) -> None:
     if self.window is None:
@@ -197,8 +225,8 @@ class OracleSelector(SwitchingRuntime):
   name = "oracle"
 
   def __init__(self, env, parkour, avoid, climbable_height: float = 0.45, lookahead: float = 100.0,
-               name: str | None = None, gate: HandoverGate | None = None):
-    super().__init__(parkour, avoid, name, gate)
+               name: str | None = None, gate: HandoverGate | None = None, blend_steps: int = 0):
+    super().__init__(parkour, avoid, name, gate, blend_steps)
     self.env, self.climbable_height, self.lookahead = env, float(climbable_height), float(lookahead)
     bank = env.bank.to_torch(env.device)
     tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
@@ -230,8 +258,8 @@ class ReachAvoidSelector(SwitchingRuntime):
 
   def __init__(self, parkour, avoid, ray_angles, rays: FeatureExtractor, safe_distance: float = 1.0,
                cone_deg: float = 25.0, hysteresis: float = 0.0, name: str | None = None,
-               gate: HandoverGate | None = None):
-    super().__init__(parkour, avoid, name, gate)
+               gate: HandoverGate | None = None, blend_steps: int = 0):
+    super().__init__(parkour, avoid, name, gate, blend_steps)
     angles = torch.as_tensor(ray_angles, dtype=torch.float32)
     self.frontal = torch.nonzero(angles.abs() <= math.radians(cone_deg) + 1e-6).squeeze(1)  # index: no mask sync
     if len(self.frontal) == 0:
