@@ -3,7 +3,7 @@
 # but .devassets; .gl for EGL videos). Side by side from the start, detached like from_shipped.sh and
 # followed with watch.sh (runs_light.tgz brings every result back):
 #   - Table I + baselines at EPISODES (1024) per method on paper_tracks and mixed, "ours" the shipped
-#     200-step ray selector (configs/eval/teacher_clip48_selector_h200_gated.yaml), bounded by EVAL_S;
+#     200-step ray selector at theta 0.011 (configs/eval/teacher_clip48_selector_h200_theta011.yaml), bounded by EVAL_S;
 #   - the selector's ray grid for that teacher (configs/train_selector_teacher_clip48_ray_h200_gpu.yaml:
 #     2048 worlds of rollouts, theta of each cell in closed loop on 128 mixed_val tracks) for SEL_MIN, its
 #     cells shipped into assets/policies/selector_teacher_clip48_h200/, then Table II at GRID_EPISODES
@@ -15,7 +15,7 @@ export OUT=/tmp/pipe/out
 source scripts/device/env.sh
 dev=${DEVICE:-cuda}
 stage start
-( timeout "${EVAL_S:-480}" python scripts/evaluate.py --config configs/eval/teacher_clip48_selector_h200_gated.yaml --device "$dev" \
+( timeout "${EVAL_S:-480}" python scripts/evaluate.py --config configs/eval/teacher_clip48_selector_h200_theta011.yaml --device "$dev" \
     --methods table1,baselines --episodes "${EPISODES:-1024}" --out "$RUNS/results_c48" > "$OUT/evaluate_c48.log" 2>&1
   stage "table I done (rc $?)" ) &
 e1=$!
