@@ -135,24 +135,30 @@ def test_clip48_teacher_selector_grid_cells_match_their_names_and_target():
                                "predictor.pt").read_bytes()
 
 
-def test_theta_011_config_acts_on_the_best_row_of_its_validation_sweep():
-  """configs/eval/teacher_clip48_selector_h200_theta011.yaml: the gated h200 config with "ours" on the theta
-  that won the committed closed-loop sweep over all 192 mixed_val tracks, run with that very predictor file,
-  teacher and gate (validation tracks only: not a suite of the tables)."""
+@pytest.mark.parametrize("config_name, sweep_name", [
+    ("teacher_clip48_selector_h200_theta011.yaml", "theta_sweep_mixed_val192.json"),
+    ("teacher_clip48_selector_h200_d2r.yaml", "theta_sweep_mixed_val192_depth2ray.json")])
+def test_validation_theta_configs_act_on_the_best_row_of_their_sweep(config_name, sweep_name):
+  """The gated h200 config with "ours" on the theta that won its committed closed-loop sweep over all 192
+  mixed_val tracks, run with that very predictor file, teacher, gate and avoid rays (validation tracks only:
+  not a suite of the tables)."""
   import json
 
   from parkoursafe.eval.config import load_eval_config
   from parkoursafe.rl.checkpoint import file_sha256
   from parkoursafe.selector.closed_loop import best_row
 
-  cfg = load_eval_config(ROOT / "configs" / "eval" / "teacher_clip48_selector_h200_theta011.yaml")
+  cfg = load_eval_config(ROOT / "configs" / "eval" / config_name)
   base = load_eval_config(ROOT / "configs" / "eval" / "teacher_clip48_selector_h200_gated.yaml")
   sweep = json.loads((ROOT / "assets" / "policies" / "selector_teacher_clip48" /
-                      "theta_sweep_mixed_val192.json").read_text())
+                      sweep_name).read_text())
   assert cfg.selector_theta == sweep["theta"] == best_row(sweep["rows"])["theta"]
   assert len(sweep["rows"]) >= 5 and all(r["episodes"] == 192 for r in sweep["rows"])
   assert sweep["suite"] == "mixed_val" and sweep["distinct_tracks"] == 192
   assert cfg.checkpoints == base.checkpoints and cfg.handover_max_speed == base.handover_max_speed == 1.2
+  assert sweep["avoid_rays"] == cfg.avoid_rays
+  if cfg.avoid_rays == "depth2ray":
+    assert sweep["checkpoints"]["depth2ray"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.depth2ray)
   used = sweep["checkpoints"]
   assert used["selector"]["sha256"]["predictor.pt"] == file_sha256(ROOT / cfg.checkpoints.selector / "predictor.pt")
   assert used["parkour"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.parkour)
