@@ -31,14 +31,13 @@ class PolicyUsageTracker:
     self.prev = torch.full((num_envs,), -1, dtype=torch.long, device=device)
     self.first_avoid_x = torch.full((num_envs,), float("nan"), device=device)
 
-  def record(self, active: torch.Tensor, base_x: torch.Tensor | None = None) -> None:
+  def record(self, active: torch.Tensor, base_x: torch.Tensor) -> None:
     active = active.long()
     self.switches += ((self.prev >= 0) & (active != self.prev)).long()
     self.steps += torch.stack([active == 0, active == 1], dim=1).long()
     self.prev = active.clone()
-    if base_x is not None:
-      first = (active == 1) & torch.isnan(self.first_avoid_x)
-      self.first_avoid_x = torch.where(first, base_x.to(self.first_avoid_x.dtype), self.first_avoid_x)
+    first = (active == 1) & torch.isnan(self.first_avoid_x)
+    self.first_avoid_x = torch.where(first, base_x.to(self.first_avoid_x.dtype), self.first_avoid_x)
 
   def reset(self, mask: torch.Tensor) -> None:
     self.steps.masked_fill_(mask[:, None], 0)

@@ -245,11 +245,14 @@ def run_method(env: NavigationEvalEnv, method: NavigationMethod, quota: int, max
 
 def box_gap_ahead(bank, terrain: np.ndarray, x: np.ndarray) -> np.ndarray:
   """(E,) m from x to the near edge of the nearest active box of track `terrain` whose far edge lies
-  ahead of x (negative: x is beside or on that box); NaN where x is NaN or no box lies ahead."""
-  near = bank.pos[terrain, :, 0] - bank.half[terrain, :, 0]
-  far = bank.pos[terrain, :, 0] + bank.half[terrain, :, 0]
-  ahead = bank.active[terrain] & (far > x[:, None])
-  gap = np.where(ahead, near - x[:, None], np.inf).min(axis=1)
+  ahead of x (negative: x is beside or on that box), as the oracle measures it; NaN where x is NaN or no
+  box lies ahead."""
+  from parkoursafe.selector.runtime import next_box_gap
+
+  t = lambda a: torch.as_tensor(np.asarray(a, dtype=np.float64))  # noqa: E731
+  x_mid, x_half = bank.pos[terrain, :, 0], bank.half[terrain, :, 0]
+  gap, _ = next_box_gap(t(x_mid - x_half), t(x_mid + x_half), torch.as_tensor(bank.active[terrain]), t(x))
+  gap = gap.numpy()
   return np.where(np.isfinite(gap), gap, np.nan)
 
 

@@ -126,12 +126,13 @@ class SwitchingRuntime:
       use_parkour = self.gate(use_parkour, (self.active == AVOID) & ~self._fresh)
     self.active = torch.where(use_parkour, PARKOUR, AVOID)
     if self.blend_steps == 0:
-      self._fresh.zero_()
-      return torch.where(use_parkour[:, None], a_parkour, a_avoid)
-    prev = self.parkour_weight if self.parkour_weight is not None else use_parkour.float()
-    self.parkour_weight = blend_weight(prev, use_parkour, self._fresh, self.blend_steps)
+      action = torch.where(use_parkour[:, None], a_parkour, a_avoid)
+    else:
+      prev = self.parkour_weight if self.parkour_weight is not None else use_parkour.float()
+      self.parkour_weight = blend_weight(prev, use_parkour, self._fresh, self.blend_steps)
+      action = blended_action(a_parkour, a_avoid, self.parkour_weight)
     self._fresh.zero_()
-    return blended_action(a_parkour, a_avoid, self.parkour_weight)
+    return action
 
   def decide(self, obs: TensorDict) -> torch.Tensor:
     raise NotImplementedError
@@ -219,6 +220,17 @@ def box_tops(quat: torch.Tensor, pos: torch.Tensor, half: torch.Tensor) -> torch
   return pos[..., 2] + (r_z.abs() * half).sum(-1)
 
 
+def next_box_gap(x_start: torch.Tensor, x_end: torch.Tensor, active: torch.Tensor,
+                 x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+  """For (E, K) box spans along the track and (E,) base x: the distance from x to the near edge of the
+  nearest active box whose far edge lies ahead (negative beside a box; inf where none lies ahead), and
+  that box's index."""
+  ahead = active & (x_end > x[:, None])
+  gap = torch.where(ahead, x_start - x[:, None], torch.full_like(x_start, math.inf))
+  nearest = gap.argmin(dim=1)
+  return gap.gather(1, nearest[:, None]).squeeze(1), nearest
+
+
 class OracleSelector(SwitchingRuntime):
   """Knows each world's terrain (the env's terrain bank) and whether the next obstacle is climbable."""
 
@@ -238,14 +250,10 @@ class OracleSelector(SwitchingRuntime):
   def next_obstacle_feasible(self) -> torch.Tensor:
     """(N,) bool: no box ahead within lookahead, or the nearest one ahead is climbable."""
     terrain = self.env.sim.world_terrain
-    x = self.env.base_pos[:, 0:1]
-    x_start, x_end = self.x_start[terrain], self.x_end[terrain]
-    ahead = self.active_box[terrain] & (x_end > x) & (x_start - x < self.lookahead)
-    dist = torch.where(ahead, x_start - x, torch.full_like(x_start, math.inf))
-    nearest = dist.argmin(dim=1, keepdim=True)
-    any_ahead = ahead.any(dim=1)
-    bad = self.infeasible[terrain].gather(1, nearest).squeeze(1)
-    return ~(any_ahead & bad)
+    gap, nearest = next_box_gap(self.x_start[terrain], self.x_end[terrain], self.active_box[terrain],
+                                self.env.base_pos[:, 0])
+    bad = self.infeasible[terrain].gather(1, nearest[:, None]).squeeze(1)
+    return ~((gap < self.lookahead) & bad)
 
   def decide(self, obs: TensorDict) -> torch.Tensor:
     return self.next_obstacle_feasible()
