@@ -81,13 +81,13 @@ def build(task: str, backend: str, num_envs: int | None, device: str):
   cfg_path = ROOT / CONFIGS[task]
   if task == "avoid":
     from parkoursafe.envs.avoid import AvoidEnv
-    from parkoursafe.rl.runner import PPOLagrangianRunner
+    from parkoursafe.rl.runners.runner import PPOLagrangianRunner
 
     cfg = load(_script("train_avoid").TrainAvoidConfig, cfg_path)
     env_cls, runner_cls = AvoidEnv, PPOLagrangianRunner
   else:
     from parkoursafe.envs.parkour import ParkourEnv
-    from parkoursafe.rl.parkour_runner import ROARunner
+    from parkoursafe.rl.runners.parkour_runner import ROARunner
 
     cfg = load(_script("train_parkour").TrainParkourTeacherConfig, cfg_path)
     env_cls, runner_cls = ParkourEnv, ROARunner

@@ -1,6 +1,6 @@
 # Depth2Ray (paper Sec. III-D): a ResNet-18-style CNN from depth to the avoid policy's 11-ray fan,
 # trained on (frame, privileged rays) pairs collected on avoid tracks (the avoid env of
-# configs/train_avoid.yaml plus the depth camera). Unlisted keys keep their defaults (rl/depth2ray.py).
+# configs/train_avoid.yaml plus the depth camera). Unlisted keys keep their defaults (rl/models/depth2ray.py).
 env:
   num_envs: 2048
   seed: 7
@@ -46,7 +46,7 @@ model:
   depth_height: 58
   depth_width: 87
   frames: 1                       # one frame: the selector's window already holds the history (K > 1: frames as channels)
-  depth_far: 6.0                  # trained on the far view (rl/depth2ray.py camera_view picks it)
+  depth_far: 6.0                  # trained on the far view (rl/models/depth2ray.py camera_view picks it)
   widths: [16, 32, 64, 128]       # BasicBlocks [2, 2, 2, 2]
   num_rays: 11
   min_range: 0.1

@@ -1,7 +1,7 @@
 # Parkour depth student (paper Sec. III-B, phase 2; Extreme Parkour's distillation): DAgger from the
 # teacher (--teacher RUN) into depth + proprio -> GRU -> actions and own yaw. The env block is the
 # teacher's (configs/train_parkour_teacher.yaml: the teacher's observations must keep their shapes)
-# plus the depth camera. Unlisted keys keep their defaults (envs/parkour.py, rl/distill.py, rl/student.py).
+# plus the depth camera. Unlisted keys keep their defaults (envs/parkour.py, rl/runners/distill.py, rl/models/student.py).
 iterations: 2000                  # EP distills for a few thousand iterations
 env:
   num_envs: 4096

@@ -1,6 +1,6 @@
 # Parkour teacher (paper Sec. III-B, phase 1; Extreme Parkour, Cheng et al. 2023): PPO + ROA with
 # scan dots and privileged physics on the terrain curriculum. Unlisted keys keep their defaults
-# (src/parkoursafe/envs/parkour.py, envs/curriculum.py, envs/parkour_rewards.py, rl/roa.py).
+# (src/parkoursafe/envs/parkour.py, envs/curriculum.py, envs/parkour_rewards.py, rl/algorithms/roa.py).
 iterations: 15000                 # EP: 10-15k iterations (~8-10 h on an RTX 3090 at 6144 envs)
 env:
   num_envs: 6144
@@ -116,7 +116,7 @@ train:
     actor: [proprio, scan, priv, history, lin_vel]
     critic: [proprio, scan, priv, lin_vel, history]   # EP's critic sees the whole observation, the history too
   actor:
-    class_name: parkoursafe.rl.roa:ROAActor
+    class_name: parkoursafe.rl.algorithms.roa:ROAActor
     scan_encoder_dims: [128, 64, 32]
     priv_encoder_dims: [64, 20]   # DESIGN: 29 -> 64 -> 20
     history_encoder: conv         # EP's 1-D conv encoder over the 10-step history -> 20
@@ -124,7 +124,7 @@ train:
     estimator_dims: [128, 64]
     hidden_dims: [512, 256, 128]
     activation: elu
-    # Not in EP: the bound loss (rl/roa.py action_bound_loss) keeps the action means inside the clip. A run of
+    # Not in EP: the bound loss (rl/algorithms/roa.py action_bound_loss) keeps the action means inside the clip. A run of
     # 1564 iterations (19 H100-min) without it ended with |mu| ~ 30 (99.5 % past a clip of 1.2 units) and a
     # std of 10-17: bang-bang, 28 % of waypoints. With EP's clip (4.8 units) it should rarely bind; it costs
     # nothing where it does not. The std is EP's: 1.0 at the start, unclamped (rsl-rl clamps to 1e-6..1e6 only).
@@ -136,7 +136,7 @@ train:
     hidden_dims: [512, 256, 128]
     activation: elu
   algorithm:
-    class_name: parkoursafe.rl.roa:ROAPPO
+    class_name: parkoursafe.rl.algorithms.roa:ROAPPO
     learning_rate: 2.0e-4
     schedule: adaptive
     desired_kl: 0.01

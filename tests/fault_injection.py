@@ -209,7 +209,7 @@ def cases(work: Path):
     import torch
     from tensordict import TensorDict
 
-    from parkoursafe.rl.policies import AvoidPolicy
+    from parkoursafe.rl.models.policies import AvoidPolicy
 
     policy = AvoidPolicy(ROOT / "assets" / "policies" / "avoid" / "policy.pt")
     try:

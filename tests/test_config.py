@@ -231,7 +231,7 @@ def test_every_training_config_loads_into_its_typed_config():
   typo in a rarely run variant fails here and not an hour into a GPU run."""
   import testlib
 
-  from parkoursafe.rl.depth2ray import camera_view
+  from parkoursafe.rl.models.depth2ray import camera_view
   from parkoursafe.selector.config import TrainSelectorConfig
 
   avoid, parkour = testlib.load_script("train_avoid"), testlib.load_script("train_parkour")
@@ -343,7 +343,7 @@ def test_teacher_train_block_is_checked_against_roa_classes(tmp_path):
   cfg = yaml.safe_load((REPO / "configs" / "train_parkour_teacher.yaml").read_text())
   cfg["train"]["actor"]["scan_encoder_dimz"] = [8]
   path = _write(tmp_path, yaml.safe_dump(cfg))
-  with pytest.raises(ConfigError, match=r"'train.actor.scan_encoder_dimz': unknown key for parkoursafe.rl.roa:ROAActor"):
+  with pytest.raises(ConfigError, match=r"'train.actor.scan_encoder_dimz': unknown key for parkoursafe.rl.algorithms.roa:ROAActor"):
     load(cls, path)
   del cfg["train"]["actor"]["scan_encoder_dimz"]
   cfg["train"]["algorithm"]["roa_cfg"]["adaptation_lr"] = -1.0

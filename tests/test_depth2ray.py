@@ -13,7 +13,7 @@ import pytest
 import torch
 import yaml
 
-from parkoursafe.rl.depth2ray import (Depth2Ray, Depth2RayConfig, FrameHistory, encoded_to_metres, load_depth2ray,
+from parkoursafe.rl.models.depth2ray import (Depth2Ray, Depth2RayConfig, FrameHistory, encoded_to_metres, load_depth2ray,
                                       ray_errors_m, save_depth2ray, split_by_world)
 from parkoursafe.sensors.rays import encode_ray_distances
 
@@ -47,7 +47,7 @@ def test_shapes_range_and_encoding_round_trip(tmp_path):
 
 
 def test_camera_view_picks_the_frames_of_the_nets_depth_range():
-  from parkoursafe.rl.depth2ray import camera_view
+  from parkoursafe.rl.models.depth2ray import camera_view
   from parkoursafe.sensors.config import DepthCameraConfig
 
   assert camera_view(Depth2RayConfig(), DepthCameraConfig()) == "depth"  # both default to the student's 0-2 m
@@ -126,7 +126,7 @@ def test_depth2ray_phase_end_to_end(tmp_path):
   # view, and collection took the far view's frames
   from parkoursafe.config import load
   from parkoursafe.envs.avoid import AvoidEnv
-  from parkoursafe.rl.depth2ray import collect_depth_rays
+  from parkoursafe.rl.models.depth2ray import collect_depth_rays
 
   assert load_depth2ray(run_dir).cfg.depth_far == 6.0 and cfg["env"]["depth"]["far_view"] == 6.0
   env = AvoidEnv(load(mod.TrainDepth2RayConfig, path).env, device="cpu")
@@ -168,7 +168,7 @@ def test_depth2ray_phase_end_to_end(tmp_path):
 def test_overshooting_predictions_still_learn():
   """Most rays sit at max range: a net whose outputs start above the encoded range must still get
   gradients (a clamp inside training froze a GPU run at one loss value for every epoch)."""
-  from parkoursafe.rl.depth2ray import fit_depth2ray
+  from parkoursafe.rl.models.depth2ray import fit_depth2ray
 
   torch.manual_seed(0)
   cfg = Depth2RayConfig(depth_height=8, depth_width=8, num_rays=2, widths=(4, 4, 4, 4))
@@ -198,7 +198,7 @@ def test_policy_noise_is_smooth_noise_added_to_the_policys_actions():
   """collect_depth_rays with a policy: policy_noise=0 steps the env with the policy's actions exactly;
   policy_noise > 0 adds an AR(1) process of that std (correlated from step to step) on top."""
   from parkoursafe.envs.avoid import AvoidEnv
-  from parkoursafe.rl.depth2ray import collect_depth_rays
+  from parkoursafe.rl.models.depth2ray import collect_depth_rays
 
   mod = load_script()
   cfg = yaml.safe_load((ROOT / "configs" / "train_depth2ray.yaml").read_text())
@@ -231,7 +231,7 @@ def test_a_signal_stops_the_fit_after_the_epoch_in_flight():
   import os
   import signal
 
-  from parkoursafe.rl.depth2ray import fit_depth2ray
+  from parkoursafe.rl.models.depth2ray import fit_depth2ray
 
   torch.manual_seed(0)
   model = Depth2Ray(Depth2RayConfig(depth_height=8, depth_width=8, num_rays=2, widths=(4, 4, 4, 4)))

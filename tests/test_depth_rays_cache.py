@@ -3,8 +3,8 @@
 import torch
 from tensordict import TensorDict
 
-from parkoursafe.rl.depth2ray import Depth2Ray, Depth2RayConfig
-from parkoursafe.rl.policies import AvoidPolicy, AvoidPolicyOnDepth
+from parkoursafe.rl.models.depth2ray import Depth2Ray, Depth2RayConfig
+from parkoursafe.rl.models.policies import AvoidPolicy, AvoidPolicyOnDepth
 
 
 class Tail(torch.nn.Module):  # actions = the observation's last 11 columns (the rays) and its first

@@ -92,8 +92,8 @@ def test_student_phase_under_torchrun_keeps_ranks_identical_and_resumes(tmp_path
 
 def test_selector_collects_split_and_trains_a_cell_under_torchrun(tmp_path):
   from parkoursafe.config import to_dict
-  from parkoursafe.rl.depth2ray import Depth2Ray, Depth2RayConfig, save_depth2ray
-  from parkoursafe.rl.student import STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor, StudentConfig
+  from parkoursafe.rl.models.depth2ray import Depth2Ray, Depth2RayConfig, save_depth2ray
+  from parkoursafe.rl.models.student import STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor, StudentConfig
   from parkoursafe.selector.collector import load_dataset
 
   torch.manual_seed(0)

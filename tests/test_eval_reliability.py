@@ -72,7 +72,7 @@ def test_apng_is_written_atomically(tmp_path, monkeypatch):
 
 
 def test_policies_of_the_wrong_size_are_refused_at_load_naming_the_file():
-  from parkoursafe.rl.policies import AvoidPolicy
+  from parkoursafe.rl.models.policies import AvoidPolicy
 
   policy = AvoidPolicy(AVOID)
   n_obs = next(p for p in policy.module.parameters()).shape[1]
@@ -84,7 +84,7 @@ def test_policies_of_the_wrong_size_are_refused_at_load_naming_the_file():
 
 
 def test_an_infinite_parkour_action_is_refused_not_clamped():
-  from parkoursafe.rl.student import ParkourPolicy
+  from parkoursafe.rl.models.student import ParkourPolicy
 
   teacher = lambda x: torch.tensor([[float("inf"), -1e30, 0.5]]).expand(x.shape[0], 3)  # noqa: E731
   policy = ParkourPolicy(teacher=teacher, teacher_groups=["proprio"], clip_actions=4.8)

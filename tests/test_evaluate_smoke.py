@@ -27,7 +27,7 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def teacher_export(path: Path) -> Path:
-  from parkoursafe.rl.roa import ROAActor
+  from parkoursafe.rl.algorithms.roa import ROAActor
 
   torch.manual_seed(0)
   obs = TensorDict({"proprio": torch.zeros(1, 53), "scan": torch.zeros(1, 132), "priv": torch.zeros(1, 29),
@@ -208,8 +208,8 @@ def test_an_episode_count_off_whole_worlds_keeps_the_first_in_schedule_order(tmp
 
 
 def test_avoid_policy_on_depth_replaces_only_the_rays(tmp_path):
-  from parkoursafe.rl.depth2ray import Depth2Ray, Depth2RayConfig
-  from parkoursafe.rl.policies import AvoidPolicy, AvoidPolicyOnDepth
+  from parkoursafe.rl.models.depth2ray import Depth2Ray, Depth2RayConfig
+  from parkoursafe.rl.models.policies import AvoidPolicy, AvoidPolicyOnDepth
 
   class Tail(torch.nn.Module):  # actions = the observation's last 11 columns (the rays) and its first
     def forward(self, x):

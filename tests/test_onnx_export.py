@@ -1,4 +1,4 @@
-"""ONNX exports of the deployable policies (rl/onnx_export.py): checked against torch on random inputs, any
+"""ONNX exports of the deployable policies (rl/export/onnx_export.py): checked against torch on random inputs, any
 batch size, and the runtimes (AvoidPolicy, ParkourPolicy) act the same on either format."""
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from tensordict import TensorDict
 pytest.importorskip("onnx")
 pytest.importorskip("onnxruntime")
 
-from parkoursafe.rl.onnx_export import OnnxModule, check_onnx, convert_torchscript, export_onnx, load_exported  # noqa: E402
-from parkoursafe.rl.policies import AvoidPolicy  # noqa: E402
-from parkoursafe.rl.student import ParkourPolicy, StudentActor, StudentConfig, export_student  # noqa: E402
+from parkoursafe.rl.export.onnx_export import OnnxModule, check_onnx, convert_torchscript, export_onnx, load_exported  # noqa: E402
+from parkoursafe.rl.models.policies import AvoidPolicy  # noqa: E402
+from parkoursafe.rl.models.student import ParkourPolicy, StudentActor, StudentConfig, export_student  # noqa: E402
 from test_ppo_lagrangian import make_runner  # noqa: E402
 from testlib import ROOT  # noqa: E402
 

@@ -248,7 +248,7 @@ def test_time_limit_ignores_a_slow_first_iteration(tmp_path, monkeypatch):
   others), so a loaded machine cannot change the outcome."""
   import time as time_mod
 
-  from parkoursafe.rl import runner as runner_module
+  from parkoursafe.rl.runners import runner as runner_module
 
   class VirtualClock:
     t = 0.0
@@ -279,12 +279,12 @@ def test_time_limit_ignores_a_slow_first_iteration(tmp_path, monkeypatch):
 
 
 def test_stop_on_signal_sets_a_flag_and_a_second_signal_interrupts():
-  """The training loops' handler (rl/stop.py): the first SIGTERM only sets a flag the loop checks between
+  """The training loops' handler (rl/runners/stop.py): the first SIGTERM only sets a flag the loop checks between
   iterations; a second one stops at once; leaving the block restores the previous handler."""
   import os
   import signal
 
-  from parkoursafe.rl.stop import StopOnSignal, exit_status, signal_pending
+  from parkoursafe.rl.runners.stop import StopOnSignal, exit_status, signal_pending
 
   before = signal.getsignal(signal.SIGTERM)
   with StopOnSignal() as stop:

@@ -1,4 +1,4 @@
-"""ROA (rl/roa.py): losses and schedule by hand, the loss injection into PPO's backward, the actor
+"""ROA (rl/algorithms/roa.py): losses and schedule by hand, the loss injection into PPO's backward, the actor
 and its export, the adaptation step, PPO updates with lambda > 0, save/load."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from tensordict import TensorDict
 from rsl_rl.models import MLPModel
 from rsl_rl.storage import RolloutStorage
 
-from parkoursafe.rl.roa import (
+from parkoursafe.rl.algorithms.roa import (
   ROAActor,
   ROAConfig,
   ROAPPO,
@@ -361,7 +361,7 @@ def test_velocity_estimator_trains_on_the_true_value_with_its_own_optimizer():
 
 
 def test_warm_start_from_an_export_without_estimator_acts_as_the_export(tmp_path):
-  from parkoursafe.rl.teacher_export import load_actor_from_export
+  from parkoursafe.rl.export.teacher_export import load_actor_from_export
 
   obs = make_obs()
   old = make_actor(obs, groups=NO_VEL)  # a teacher before issue 28: no velocity anywhere in its actor

@@ -20,9 +20,9 @@ from parkoursafe.config import to_dict
 from parkoursafe.envs.curriculum import CurriculumConfig
 from parkoursafe.envs.nav import NavTaskConfig
 from parkoursafe.envs.parkour import ParkourEnv, ParkourEnvConfig, ParkourObsConfig
-from parkoursafe.rl.depth2ray import Depth2Ray, Depth2RayConfig, save_depth2ray
-from parkoursafe.rl.policies import AvoidPolicy
-from parkoursafe.rl.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, ParkourPolicy, StudentActor,
+from parkoursafe.rl.models.depth2ray import Depth2Ray, Depth2RayConfig, save_depth2ray
+from parkoursafe.rl.models.policies import AvoidPolicy
+from parkoursafe.rl.models.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, ParkourPolicy, StudentActor,
                                     StudentConfig)
 from parkoursafe.selector.collector import SelectorCollector, load_dataset
 from parkoursafe.selector.features import FeatureExtractor, RefreshClock
@@ -278,7 +278,7 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   a, b = (torch.load(tmp_path / d / "predictor.pt", weights_only=True)["state_dict"] for d in ("chained", "straight"))
   assert all(torch.equal(a[k], b[k]) for k in a)
 
-  from parkoursafe.rl.depth2ray import load_depth2ray
+  from parkoursafe.rl.models.depth2ray import load_depth2ray
 
   parkour = ParkourPolicy.student(policy_files["student"])
   sel = PolicySelector.from_file(run / "cells" / "mlp_n3_depth_image" / "predictor.pt", parkour, AvoidPolicy(AVOID),

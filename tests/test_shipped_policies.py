@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from parkoursafe.rl.depth2ray import load_depth2ray
-from parkoursafe.rl.student import ParkourPolicy
+from parkoursafe.rl.models.depth2ray import load_depth2ray
+from parkoursafe.rl.models.student import ParkourPolicy
 from parkoursafe.selector.train import load_predictor
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,7 +67,7 @@ def test_shipped_student_depth2ray_and_selector_load():
   assert not d2r.training  # the loader hands out the eval-mode (clamped) net
   # the evaluation's camera delivers frames in the range the shipped net was trained on (its 6 m far view)
   from parkoursafe.eval.config import load_eval_config
-  from parkoursafe.rl.depth2ray import camera_view
+  from parkoursafe.rl.models.depth2ray import camera_view
 
   assert camera_view(d2r.cfg, load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml").env.depth) == "depth_far"
   model, theta, rec = load_predictor(ROOT / CKPT["selector"] / "predictor.pt")

@@ -14,7 +14,7 @@ import yaml
 
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig, AvoidObsConfig, avoid_policy_observation
 from parkoursafe.envs.parkour import ParkourEnv, ParkourEnvConfig, ParkourObsConfig
-from parkoursafe.rl.student import ParkourPolicy, StudentActor, StudentConfig, distillation_loss
+from parkoursafe.rl.models.student import ParkourPolicy, StudentActor, StudentConfig, distillation_loss
 from parkoursafe.sensors import DepthCameraConfig
 from parkoursafe.terrain.config import ObstacleTrackConfig, TerrainBankConfig, TerrainConfig
 
@@ -252,7 +252,7 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   x = {"proprio": torch.randn(2, 53), "depth": torch.rand(2, 16, 24) - 0.5}
   assert torch.allclose(policy.act(x), stud(x["depth"], x["proprio"], torch.zeros(2, 16))[0], atol=1e-6)
   # the deployable copy: no optimizer/env/RNG state, same policy
-  from parkoursafe.rl.student import save_deployable_student
+  from parkoursafe.rl.models.student import save_deployable_student
   slim = save_deployable_student(run_dir / "model_3.pt", tmp_path / "ship" / "student.pt")
   assert "optimizer_state_dict" not in torch.load(slim, weights_only=True)
   assert slim.stat().st_size < (run_dir / "model_3.pt").stat().st_size / 2
@@ -294,7 +294,7 @@ def test_parkour_runtime_clips_its_actions_as_its_training_env(tmp_path):
   # the runtime, not the env, clips (an evaluation env hosts the unclipped avoid policy as well), at the clip
   # the policy trained with: a teacher's from its run's config.yaml, a student's from its checkpoint
   from parkoursafe.envs.parkour import ParkourTaskConfig
-  from parkoursafe.rl.student import LEGACY_STUDENT_ACTION_CLIP, student_action_clip
+  from parkoursafe.rl.models.student import LEGACY_STUDENT_ACTION_CLIP, student_action_clip
 
   lin = torch.nn.Linear(4, 12)
   with torch.no_grad():

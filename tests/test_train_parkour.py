@@ -141,8 +141,8 @@ def test_teacher_export_rebuilds_the_actor_and_warm_starts_a_run(small_config, t
   teacher rebuilt from it acts exactly as the checkpoint's, and --init-from copies its actor into a new
   run whose first updates (warm_start_critic_iterations) change the critic alone."""
   from parkoursafe.rl.checkpoint import CheckpointError
-  from parkoursafe.rl.distill import load_teacher
-  from parkoursafe.rl.teacher_export import is_torchscript_file, load_actor_from_export
+  from parkoursafe.rl.runners.distill import load_teacher
+  from parkoursafe.rl.export.teacher_export import is_torchscript_file, load_actor_from_export
 
   mod = load_script()
   common = ["--phase", "teacher", "--device", "cpu", "--run-root", tmp_path]
@@ -168,7 +168,7 @@ def test_teacher_export_rebuilds_the_actor_and_warm_starts_a_run(small_config, t
   # an actor of another architecture, or an export without its config, is refused by name
   cfg = yaml.safe_load(Path(small_config).read_text())
   wide = torch.load(src / "model_1.pt", weights_only=True)["config"]["train_cfg"]
-  from parkoursafe.rl.roa import ROAActor
+  from parkoursafe.rl.algorithms.roa import ROAActor
 
   other = ROAActor(obs, wide["obs_groups"], "actor", 12, hidden_dims=[16, 16], scan_encoder_dims=[16, 8])
   before = {k: v.clone() for k, v in other.state_dict().items()}

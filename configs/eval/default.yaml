@@ -63,7 +63,7 @@ env:
     stall_speed: 0.1
   parkour:
     # no clip in the env: it hosts both policies, and each runtime clips as its training env did (the
-    # parkour policy at 1.2, rl/student.py; the avoid policy not at all). Clipped at 1.2, a quarter of
+    # parkour policy at 1.2, rl/models/student.py; the avoid policy not at all). Clipped at 1.2, a quarter of
     # the avoid policy's action components were cut: 0 of 64 paper-track episodes succeeded, 36 unclipped.
     clip_actions: 100.0
     speed_range: [1.0, 1.0]       # one commanded speed for every episode

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import torch
 
-import parkoursafe.rl.depth2ray as depth2ray
+import parkoursafe.rl.models.depth2ray as depth2ray
 
 out, argv = Path(sys.argv[1]), sys.argv[2:]
 rank = int(os.environ["RANK"])

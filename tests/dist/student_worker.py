@@ -9,7 +9,7 @@ from pathlib import Path
 
 import torch
 
-import parkoursafe.rl.distill as distill
+import parkoursafe.rl.runners.distill as distill
 
 out, argv = Path(sys.argv[1]), sys.argv[2:]
 rank = int(os.environ["RANK"])

@@ -11,7 +11,7 @@ config_resolved.json record is refused, naming the keys; so is a restart into a 
 or phase). Ctrl-C or SIGTERM stop after the iteration in flight with a checkpoint and the export
 written (exit status 128 + the signal), so a killed run resumes where it stopped.
 `--init-from` starts a new run from an exported actor (assets/policies/avoid, a policy.pt or a run
-folder): fresh critics, fitted alone for the config's warm_start_critic_iterations (rl/avoid_export.py).
+folder): fresh critics, fitted alone for the config's warm_start_critic_iterations (rl/export/avoid_export.py).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def main(argv=None) -> dict:
   finally:
     # torchrun: leave the gloo/NCCL process group before exit; without it a rank sometimes died at
     # interpreter shutdown with "terminate called without an active exception" (SIGABRT)
-    from parkoursafe.rl.distributed import shutdown
+    from parkoursafe.rl.runners.distributed import shutdown
 
     shutdown()
 
@@ -123,7 +123,7 @@ EVAL_SEED = 12345  # evaluation worlds never share the training seed
 
 def find_export(init_from: str) -> Path:
   """The avoid export --init-from names (checked before the run folder is written)."""
-  from parkoursafe.rl.avoid_export import find_avoid_export
+  from parkoursafe.rl.export.avoid_export import find_avoid_export
 
   return find_avoid_export(init_from)
 
@@ -131,8 +131,8 @@ def find_export(init_from: str) -> Path:
 def warm_start(runner, export: Path, run_dir: Path, critic_iterations: int, max_minutes: float | None) -> dict:
   """--init-from: the actor of an avoid export, then `critic_iterations` PPO updates of the fresh reward
   and cost critics alone (they are the run's first iterations, capped by its total). Writes warm_start.json."""
-  from parkoursafe.rl.avoid_export import load_avoid_actor_from_export
-  from parkoursafe.rl.teacher_export import frozen_actor
+  from parkoursafe.rl.export.avoid_export import load_avoid_actor_from_export
+  from parkoursafe.rl.export.teacher_export import frozen_actor
 
   return warm_start_from_export(runner, export, lambda: load_avoid_actor_from_export(runner.alg.actor, export),
                                 lambda: frozen_actor(runner.alg, runner.alg.actor.parameters()), critic_iterations,

@@ -21,7 +21,7 @@ episode counts and 95 % CIs.
   python scripts/train_parkour.py --phase student --teacher TEACHER_RUN_OR_CKPT
       [--config configs/train_parkour_student.yaml] [same options as above]
 
-The student (parkoursafe.rl.student / distill) drives, the teacher's ROA actor labels; checkpoints
+The student (parkoursafe.rl.models.student / distill) drives, the teacher's ROA actor labels; checkpoints
 model_<k>.pt (format parkoursafe.depth_student, exact resume; --resume needs no --teacher, the
 checkpoint names it), exported/student.pt and exported/depth_encoder.pt (TorchScript; the
 selector's depth latents). `--eval-episodes N`: student and teacher on the same eval worlds ->
@@ -53,9 +53,9 @@ from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig
 from parkoursafe.envs.parkour import PROPRIO_SLICES, ParkourEnv, ParkourEnvConfig
 from parkoursafe.eval.teacher import evaluate_teacher
 from parkoursafe.rl.checkpoint import file_sha256
-from parkoursafe.rl.depth2ray import Depth2RayConfig
-from parkoursafe.rl.distill import DistillConfig
-from parkoursafe.rl.parkour_runner import ROARunner
+from parkoursafe.rl.models.depth2ray import Depth2RayConfig
+from parkoursafe.rl.runners.distill import DistillConfig
+from parkoursafe.rl.runners.parkour_runner import ROARunner
 from parkoursafe.rl.train_config import train_field
 from parkoursafe.sim.simulator import resolve_device
 from parkoursafe.train_common import (add_common_args, check_world_memory, distributed_rank, eval_world_count,
@@ -82,7 +82,7 @@ def check_action_bound(cfg: TrainParkourTeacherConfig, source) -> None:
   """The actor's action-bound loss must hold the means inside the clip the env applies."""
   import inspect
 
-  from parkoursafe.rl.roa import ROAActor
+  from parkoursafe.rl.algorithms.roa import ROAActor
 
   actor = cfg.train.get("actor", {})
   defaults = inspect.signature(ROAActor).parameters
@@ -93,7 +93,7 @@ def check_action_bound(cfg: TrainParkourTeacherConfig, source) -> None:
 
 
 def train_teacher(args) -> dict:
-  from parkoursafe.rl.teacher_export import find_teacher_export
+  from parkoursafe.rl.export.teacher_export import find_teacher_export
 
   load_cfg = lambda path: override_num_envs(load(TrainParkourTeacherConfig, path), args.num_envs)  # noqa: E731
   cfg = load_cfg(args.config)
@@ -140,9 +140,9 @@ def train_teacher(args) -> dict:
 
 
 def warm_start(runner, args, run_dir: Path, critic_iterations: int) -> dict:
-  """--init-from: the actor of a teacher export (rl/teacher_export.py), then `critic_iterations` PPO
+  """--init-from: the actor of a teacher export (rl/export/teacher_export.py), then `critic_iterations` PPO
   updates of the fresh critic alone. Returns what was loaded and how long it took (warm_start.json)."""
-  from parkoursafe.rl.teacher_export import critic_only, find_teacher_export, load_actor_from_export
+  from parkoursafe.rl.export.teacher_export import critic_only, find_teacher_export, load_actor_from_export
 
   if args.resume:
     raise ValueError("--init-from starts a new run from a teacher export; --resume continues a run: pass one")
@@ -166,13 +166,13 @@ def eval_env_config(env: ParkourEnvConfig, episodes: int, start_speed: float = 0
 def evaluate(run_dir: Path, cfg: TrainParkourTeacherConfig, device: str, episodes: int,
              latent: str = "history", start_speed: float = 0.0) -> dict:
   """The exported teacher on fresh worlds, no curriculum -> eval.json / eval.md. latent "history" runs
-  the TorchScript export as deployed; "priv" rebuilds its actor (rl/teacher_export.py) and acts on the
+  the TorchScript export as deployed; "priv" rebuilds its actor (rl/export/teacher_export.py) and acts on the
   privileged latent instead -> eval_priv.json / eval_priv.md, on the same worlds. Every episode starts
   at rest, whatever start speeds the config trains with; start_speed > 0 starts every one running
   forward at that speed instead (a take-over in motion) -> eval_start<v>.*, again on the same worlds."""
   import torch
 
-  from parkoursafe.rl.distill import load_teacher
+  from parkoursafe.rl.runners.distill import load_teacher
 
   policy_path = run_dir / "exported" / "policy.pt"
   if not policy_path.is_file():
@@ -223,10 +223,10 @@ class TrainParkourStudentConfig:
 
 def with_teacher_clip(cfg: TrainParkourStudentConfig, config_path, teacher_path) -> TrainParkourStudentConfig:
   """The student acts, and learns its labels, through its teacher's action clip: a student config that
-  leaves env.parkour.clip_actions out takes the teacher's (rl/teacher_export.py teacher_action_clip);
+  leaves env.parkour.clip_actions out takes the teacher's (rl/export/teacher_export.py teacher_action_clip);
   one that sets another value fails, naming the key and the file."""
   from parkoursafe.config import ConfigError
-  from parkoursafe.rl.teacher_export import config_clip_actions, teacher_action_clip, teacher_run_config
+  from parkoursafe.rl.export.teacher_export import config_clip_actions, teacher_action_clip, teacher_run_config
 
   clip = teacher_action_clip(teacher_run_config(teacher_path))
   given = config_clip_actions(config_path)
@@ -239,8 +239,8 @@ def with_teacher_clip(cfg: TrainParkourStudentConfig, config_path, teacher_path)
 
 
 def train_student(args) -> dict:
-  from parkoursafe.rl.distill import DistillRunner, load_teacher
-  from parkoursafe.rl.student import load_student_checkpoint
+  from parkoursafe.rl.runners.distill import DistillRunner, load_teacher
+  from parkoursafe.rl.models.student import load_student_checkpoint
 
   load_cfg = lambda path: override_num_envs(load(TrainParkourStudentConfig, path), args.num_envs)  # noqa: E731
   cfg = load_cfg(args.config)
@@ -311,8 +311,8 @@ def _latest_checkpoint(run_dir: Path) -> Path:
 def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str, episodes: int, teacher_path) -> dict:
   """Student (latest checkpoint) and teacher (history latent) on eval worlds of the same seed and config
   (no curriculum) -> eval.json / eval.md, with the student-minus-teacher differences."""
-  from parkoursafe.rl.distill import load_teacher
-  from parkoursafe.rl.student import ParkourPolicy
+  from parkoursafe.rl.runners.distill import load_teacher
+  from parkoursafe.rl.models.student import ParkourPolicy
 
   ckpt = _latest_checkpoint(run_dir)
   env_cfg = eval_env_config(cfg.env, episodes)
@@ -381,8 +381,8 @@ def train_depth2ray(args) -> dict:
   import torch
 
   from parkoursafe.rl.checkpoint import CheckpointError
-  from parkoursafe.rl import distributed
-  from parkoursafe.rl.depth2ray import (Depth2Ray, camera_view, collect_depth_rays, fit_depth2ray,
+  from parkoursafe.rl.runners import distributed
+  from parkoursafe.rl.models.depth2ray import (Depth2Ray, camera_view, collect_depth_rays, fit_depth2ray,
                                         mean_rays_baseline_mae, ray_errors_m, save_depth2ray, split_by_world)
 
   load_cfg = lambda path: override_num_envs(load(TrainDepth2RayConfig, path), args.num_envs)  # noqa: E731
@@ -433,7 +433,7 @@ def train_depth2ray(args) -> dict:
   tr, va = split_by_world(data["world"], int(data["num_envs"]), cfg.data.val_fraction)
   model = Depth2Ray(m).to(device)
   if args.resume and (run_dir / "depth2ray.pt").is_file():
-    from parkoursafe.rl.depth2ray import load_depth2ray
+    from parkoursafe.rl.models.depth2ray import load_depth2ray
 
     model.load_state_dict(load_depth2ray(run_dir / "depth2ray.pt", map_location=device).state_dict())
   distributed.broadcast_module(model)
@@ -468,7 +468,7 @@ def evaluate_avoid_from_depth(run_dir: Path, cfg: TrainDepth2RayConfig, device: 
 
   from parkoursafe.eval.avoid_eval import collect_episodes, summarize
   from parkoursafe.eval.avoid_eval import format_markdown as avoid_markdown
-  from parkoursafe.rl.depth2ray import DepthRays, load_depth2ray
+  from parkoursafe.rl.models.depth2ray import DepthRays, load_depth2ray
 
   if not avoid_policy:
     raise ValueError("the avoid-from-depth evaluation needs --avoid-policy")
@@ -526,7 +526,7 @@ def main(argv=None) -> dict:
     return {"teacher": train_teacher, "student": train_student, "depth2ray": train_depth2ray}[args.phase](args)
   finally:
     if distributed_rank()[2] > 1:  # torchrun: leave the process group cleanly
-      from parkoursafe.rl.distributed import shutdown
+      from parkoursafe.rl.runners.distributed import shutdown
 
       shutdown()
 

@@ -29,8 +29,8 @@ from pathlib import Path
 
 from parkoursafe.config import load
 from parkoursafe.eval.closed_loop import apply_closed_loop_theta
-from parkoursafe.rl import distributed
-from parkoursafe.rl.stop import StopOnSignal
+from parkoursafe.rl.runners import distributed
+from parkoursafe.rl.runners.stop import StopOnSignal
 from parkoursafe.selector.collector import collect_to_folder, load_dataset
 from parkoursafe.selector.config import TrainSelectorConfig, grid_cells, parse_cell
 from parkoursafe.selector.train import train_cell, write_results

@@ -70,11 +70,11 @@ class AvoidOnly(_SinglePolicy):
 
 # ------------------------------------------------------------------------------------------ policies
 def load_parkour_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
-  """The parkour policy runtime (rl/student.py ParkourPolicy: a student checkpoint or run folder, or a
+  """The parkour policy runtime (rl/models/student.py ParkourPolicy: a student checkpoint or run folder, or a
   teacher export as its fallback) and its checkpoint record."""
   path = checkpoint_file(ckpts.parkour, "parkour policy",
                          "train one: scripts/train_parkour.py --phase teacher, then --phase student")
-  from parkoursafe.rl.student import ParkourPolicy
+  from parkoursafe.rl.models.student import ParkourPolicy
 
   policy = ParkourPolicy.load(path, device=env.device)
   policy.check_fits(env.get_observations(), env.num_actions, path)
@@ -83,9 +83,9 @@ def load_parkour_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
 
 
 def load_avoid_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
-  """The avoid policy runtime (rl/policies.py AvoidPolicy on obs["avoid"]) and its checkpoint record."""
+  """The avoid policy runtime (rl/models/policies.py AvoidPolicy on obs["avoid"]) and its checkpoint record."""
   path = checkpoint_file(ckpts.avoid, "avoid policy", "train one: scripts/train_avoid.py")
-  from parkoursafe.rl.policies import AvoidPolicy
+  from parkoursafe.rl.models.policies import AvoidPolicy
 
   policy = AvoidPolicy(path, device=env.device)
   policy.check_fits(env.get_observations(), env.num_actions)
@@ -94,7 +94,7 @@ def load_avoid_policy(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
 
 def load_depth2ray_model(ckpts: CheckpointsConfig, env) -> tuple[object, dict]:
   path = checkpoint_file(ckpts.depth2ray, "Depth2Ray", "train one: scripts/train_parkour.py --phase depth2ray")
-  from parkoursafe.rl.depth2ray import load_depth2ray
+  from parkoursafe.rl.models.depth2ray import load_depth2ray
 
   model = load_depth2ray(path).to(env.device).eval()
   return model, {"path": str(ckpts.depth2ray), **_file_record(path)}
@@ -135,8 +135,8 @@ class PolicyCache:
 
   def _avoid_on_depth(self, avoid):
     """The avoid policy on Depth2Ray's rays (avoid_rays: depth2ray); the rays' source goes in its record."""
-    from parkoursafe.rl.depth2ray import camera_view
-    from parkoursafe.rl.policies import AvoidPolicyOnDepth
+    from parkoursafe.rl.models.depth2ray import camera_view
+    from parkoursafe.rl.models.policies import AvoidPolicyOnDepth
 
     if self.env.depth_camera is None:
       raise MethodUnavailable("avoid_rays depth2ray needs the depth camera (env.obs.use_depth: true)")

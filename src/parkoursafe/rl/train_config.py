@@ -88,7 +88,7 @@ class CNNModelConfig(MLPModelConfig):
   cnns: Any = None  # set by PPO for a critic sharing the actor's CNNs
 
 
-# ROAActor (rl/roa.py, still growing keys) is checked against its constructor's signature
+# ROAActor (rl/algorithms/roa.py, still growing keys) is checked against its constructor's signature
 MODELS = {"MLPModel": MLPModelConfig, "RNNModel": RNNModelConfig, "CNNModel": CNNModelConfig}
 
 
@@ -121,35 +121,35 @@ class PPOConfig:
 
 
 def _safety_cfg_check(value, source: str, key: str) -> None:
-  from parkoursafe.rl.ppo_lagrangian import PPOLagrangianConfig
+  from parkoursafe.rl.algorithms.ppo_lagrangian import PPOLagrangianConfig
 
   _typed(PPOLagrangianConfig, value, source, key)
 
 
 def _roa_cfg_check(value, source: str, key: str) -> None:
-  from parkoursafe.rl.roa import ROAConfig
+  from parkoursafe.rl.algorithms.roa import ROAConfig
 
   _typed(ROAConfig, value, source, key)
 
 
 @dataclasses.dataclass(frozen=True)
 class PPOLagrangianAlgorithmConfig(PPOConfig):
-  class_name: str = "parkoursafe.rl.ppo_lagrangian:PPOLagrangian"
+  class_name: str = "parkoursafe.rl.algorithms.ppo_lagrangian:PPOLagrangian"
   safety_cfg: dict[str, Any] | None = _checked(_safety_cfg_check)
 
 
 @dataclasses.dataclass(frozen=True)
 class ROAPPOAlgorithmConfig(PPOConfig):
-  class_name: str = "parkoursafe.rl.roa:ROAPPO"
+  class_name: str = "parkoursafe.rl.algorithms.roa:ROAPPO"
   roa_cfg: dict[str, Any] | None = _checked(_roa_cfg_check)
 
 
-ALGORITHMS = {"PPO": PPOConfig, "parkoursafe.rl.ppo_lagrangian:PPOLagrangian": PPOLagrangianAlgorithmConfig,
-              "parkoursafe.rl.roa:ROAPPO": ROAPPOAlgorithmConfig}
+ALGORITHMS = {"PPO": PPOConfig, "parkoursafe.rl.algorithms.ppo_lagrangian:PPOLagrangian": PPOLagrangianAlgorithmConfig,
+              "parkoursafe.rl.algorithms.roa:ROAPPO": ROAPPOAlgorithmConfig}
 
 
 def check_algorithm(value, source: str, key: str) -> None:
-  check_block(value, ALGORITHMS, source, key, "parkoursafe.rl.ppo_lagrangian:PPOLagrangian",
+  check_block(value, ALGORITHMS, source, key, "parkoursafe.rl.algorithms.ppo_lagrangian:PPOLagrangian",
               skip=("actor", "critic", "cost_critic", "storage", "device", "multi_gpu_cfg"))
 
 
@@ -169,7 +169,7 @@ class TrainConfig:
   run_name: str | None = None
   wandb_project: str | None = None
   neptune_project: str | None = None
-  # parkoursafe runner keys (rl/runner.py)
+  # parkoursafe runner keys (rl/runners/runner.py)
   seed: int | None = None
   print_progress: bool = True
   export_formats: list[str] = dataclasses.field(default_factory=lambda: ["jit"])
@@ -208,6 +208,18 @@ def _typed(cls, value, source: str, key: str) -> None:
   _from_dict(cls, value, source, key + ".")
 
 
+def current_class_name(name: str) -> str:
+  """``name`` with a module of parkoursafe.rl's flat layout (``parkoursafe.rl.roa:ROAPPO``, as older configs
+  and checkpoints write it) spelled by its new home (``parkoursafe.rl.algorithms.roa:ROAPPO``)."""
+  from parkoursafe.rl import MOVED
+
+  module, sep, attr = name.partition(":")
+  parent, _, leaf = module.rpartition(".")
+  if parent == "parkoursafe.rl" and leaf in MOVED:
+    return f"{parent}.{MOVED[leaf]}.{leaf}{sep}{attr}"
+  return name
+
+
 def check_block(value, registry: dict, source: str, key: str, default: str | None, skip: tuple[str, ...]) -> None:
   """A ``{class_name: ..., **kwargs}`` block: checked by the registry's dataclass for its class, else
   against the class's constructor (after it imports); ``skip``: the arguments rsl-rl passes itself."""
@@ -219,7 +231,7 @@ def check_block(value, registry: dict, source: str, key: str, default: str | Non
   if not isinstance(name, str):
     raise ConfigError(source, f"{key}.class_name", f"expected a string, got {name!r}")
   params = _constructor_params(name, source, key)
-  cls = registry.get(name)
+  cls = registry.get(current_class_name(name))
   if cls is not None:
     # a key the class itself has gained since this mirror was written is its own code's to check
     mirrored = {f.name for f in dataclasses.fields(cls)}
@@ -244,7 +256,7 @@ def _constructor_params(name: str, source: str, key: str) -> set[str]:
     raise ConfigError(source, f"{key}.class_name", f"cannot resolve {name!r} ({type(e).__name__}: {e})") from None
   params = inspect.signature(target).parameters
   explicit = {n for n, p in params.items() if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
-  if any(p.kind is p.VAR_KEYWORD for p in params.values()) and name not in ALGORITHMS:
+  if any(p.kind is p.VAR_KEYWORD for p in params.values()) and current_class_name(name) not in ALGORITHMS:
     return _AnyName()
   return explicit
 

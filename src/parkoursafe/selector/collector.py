@@ -318,8 +318,8 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
   steps per world and writes the dataset to out_dir. Returns its metadata. Under torchrun (a collective: every
   rank calls it) the cfg.env.num_envs worlds are split across ranks, see the module doc."""
   from parkoursafe.envs.parkour import ParkourEnv
-  from parkoursafe.rl import distributed
-  from parkoursafe.rl.student import ParkourPolicy
+  from parkoursafe.rl.runners import distributed
+  from parkoursafe.rl.models.student import ParkourPolicy
 
   if not cfg.parkour_policy:
     raise ValueError("collect.parkour_policy is empty: give the parkour student (or teacher export) to roll out")
@@ -339,7 +339,7 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
   if "depth_image" in cfg.inputs:
     if not cfg.depth2ray:
       raise ValueError("input depth_image needs collect.depth2ray (a trained Depth2Ray)")
-    from parkoursafe.rl.depth2ray import load_depth2ray
+    from parkoursafe.rl.models.depth2ray import load_depth2ray
 
     depth2ray = load_depth2ray(resources.resolve(cfg.depth2ray), map_location=env.device)
   extractors = {k: FeatureExtractor(k, parkour=parkour if k == "depth_latent" else None, depth2ray=depth2ray,

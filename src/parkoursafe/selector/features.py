@@ -29,7 +29,7 @@ class FeatureExtractor:
     if kind == "depth_latent" and parkour is None:
       raise ValueError("input depth_latent needs the parkour policy (ParkourPolicy.depth_latent)")
     if kind == "depth_image" and depth2ray is None:
-      raise ValueError("input depth_image needs a Depth2Ray model (rl/depth2ray.py)")
+      raise ValueError("input depth_image needs a Depth2Ray model (rl/models/depth2ray.py)")
     if kind == "depth_image" and getattr(getattr(depth2ray, "cfg", None), "frames", 1) != 1:
       raise ValueError("input depth_image takes a single-frame Depth2Ray (frames: 1): the window already holds history")
     self.kind, self.parkour, self.depth2ray = kind, parkour, depth2ray
@@ -37,7 +37,7 @@ class FeatureExtractor:
     # (the env's DepthCamera; without one, "depth")
     self.depth_key = "depth"
     if kind == "depth_image" and camera is not None:
-      from parkoursafe.rl.depth2ray import camera_view
+      from parkoursafe.rl.models.depth2ray import camera_view
 
       self.depth_key = camera_view(depth2ray.cfg, camera.cfg, "selector input depth_image")
 

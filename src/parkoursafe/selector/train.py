@@ -31,9 +31,9 @@ import numpy as np
 import torch
 
 from parkoursafe.config import to_dict
-from parkoursafe.rl import distributed
+from parkoursafe.rl.runners import distributed
 from parkoursafe.rl.checkpoint import atomic_save
-from parkoursafe.rl.stop import signal_pending
+from parkoursafe.rl.runners.stop import signal_pending
 from parkoursafe.selector.config import Cell, TrainSelectorConfig
 from parkoursafe.selector.dataset import window_indices
 from parkoursafe.selector.predictors import PredictorConfig, make_predictor

@@ -5,8 +5,8 @@
   random inputs of two batch sizes against the torch module and refuses a file that disagrees.
 * :class:`OnnxModule` runs an ``.onnx`` file like a torch module (torch tensors in and out, on the
   inputs' device); :func:`load_exported` opens either format by its suffix, which is what the runtimes
-  (`rl.policies.AvoidPolicy`, `rl.student.ParkourPolicy`) use.
-* ``python -m parkoursafe.rl.onnx_export POLICY.pt --input-dim D`` converts a shipped TorchScript policy
+  (`rl.models.policies.AvoidPolicy`, `rl.models.student.ParkourPolicy`) use.
+* ``python -m parkoursafe.rl.export.onnx_export POLICY.pt --input-dim D`` converts a shipped TorchScript policy
   (one (N, D) input, one output) to ``POLICY.onnx`` beside it, checked the same way.
 
 onnx and onnxruntime are the optional extra ``onnx`` (``pip install -e ".[onnx]"``); without them the

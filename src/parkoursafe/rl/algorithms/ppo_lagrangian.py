@@ -27,7 +27,7 @@ What is added to PPO (nothing of PPO is copied; its ``act``/``update`` run uncha
   sum would undo it, so PPO's own normalisation is off and ``normalize_advantage_per_mini_batch``
   is rejected. Caveat of "standard": in a batch without any cost the cost advantage is the cost
   critic's noise, blown up to unit variance; lambda is ~0 in that regime, so it hardly matters.
-* **Lambda** (:mod:`parkoursafe.rl.lagrangian`) is updated once per iteration, at the start of
+* **Lambda** (:mod:`parkoursafe.rl.algorithms.lagrangian`) is updated once per iteration, at the start of
   :meth:`PPOLagrangian.update` and before the advantages are combined, from J_c, the mean
   undiscounted cost of the episodes that finished within the last ``episode_cost_window``
   iterations (tracked by :class:`EpisodeCostTracker` from the raw per-step costs and the dones).
@@ -55,7 +55,7 @@ from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class, resolve_obs_groups
 
 from parkoursafe.config import bounded, choice, from_dict, validate
-from parkoursafe.rl.lagrangian import LagrangeMultiplier, LagrangianConfig, make_lagrangian
+from parkoursafe.rl.algorithms.lagrangian import LagrangeMultiplier, LagrangianConfig, make_lagrangian
 
 __all__ = [
   "PPOLagrangianConfig",

@@ -22,7 +22,7 @@ logging and the TorchScript/ONNX exporters. Added or changed:
   naming the iteration (env outputs are checked once per rollout, without per-step host syncs).
 * A progress line per iteration and Safety/* TensorBoard scalars (lambda, J_c, cost limit,
   cost-value loss, mean cost return).
-* Ctrl-C or SIGTERM (rl/stop.py) stops after the iteration in flight, with the final checkpoint and
+* Ctrl-C or SIGTERM (rl/runners/stop.py) stops after the iteration in flight, with the final checkpoint and
   the export written as at the end of the run (``LearnSummary.stopped_by_signal``).
 * The actor is exported (TorchScript ``<log_dir>/exported/policy.pt``, optionally ONNX) when
   ``learn`` ends.
@@ -63,12 +63,12 @@ from parkoursafe.rl.checkpoint import (
   plain,
   restore_rng_state,
 )
-from parkoursafe.rl.ppo_lagrangian import COST_KEY, EpisodeCostTracker, PPOLagrangian
-from parkoursafe.rl.stop import StopOnSignal
+from parkoursafe.rl.algorithms.ppo_lagrangian import COST_KEY, EpisodeCostTracker, PPOLagrangian
+from parkoursafe.rl.runners.stop import StopOnSignal
 
 __all__ = ["PPOLagrangianRunner", "NonFiniteError", "LearnSummary", "SafeLogger", "seed_everything"]
 
-DEFAULT_ALGORITHM = "parkoursafe.rl.ppo_lagrangian:PPOLagrangian"
+DEFAULT_ALGORITHM = "parkoursafe.rl.algorithms.ppo_lagrangian:PPOLagrangian"
 
 
 class NonFiniteError(FloatingPointError):
@@ -583,7 +583,7 @@ class PPOLagrangianRunner(OnPolicyRunner):
     """Exports the deterministic actor with rsl-rl's exporters, each file written atomically.
 
     "jit" -> ``policy.pt`` (TorchScript), "onnx" -> ``policy.onnx`` (input "obs", output
-    "actions", any batch size; checked against the torch actor on random inputs, rl/onnx_export.py).
+    "actions", any batch size; checked against the torch actor on random inputs, rl/export/onnx_export.py).
     The input is the actor's observation groups concatenated in ``obs_groups["actor"]`` order;
     observation normalisation is included.
     """
@@ -602,7 +602,7 @@ class PPOLagrangianRunner(OnPolicyRunner):
   def export_policy_to_onnx(self, path: str, filename: str = "policy.onnx", verbose: bool = False) -> None:
     """rsl-rl's ONNX export with a dynamic batch axis (one file for any number of worlds), checked
     against the torch module on random inputs before it is kept."""
-    from parkoursafe.rl.onnx_export import export_onnx
+    from parkoursafe.rl.export.onnx_export import export_onnx
 
     model = self.alg.get_policy().as_onnx(verbose=verbose)
     model.to("cpu")

@@ -5,7 +5,7 @@ A full training checkpoint (``model_K.pt``, 42 MB with the critic and both optim
 so the repository keeps only the export. That is enough for two things:
 
 - distilling the depth student (``--phase student --teacher assets/policies/parkour_teacher_clip48_cpu``): the
-  labels need the actor alone, rebuilt as a frozen :class:`ROAActor` (``rl.distill.load_teacher``);
+  labels need the actor alone, rebuilt as a frozen :class:`ROAActor` (``rl.runners.distill.load_teacher``);
 - warm-starting a new teacher run (``--phase teacher --init-from ...``): the actor's weights are copied in,
   the critic starts fresh, and :func:`critic_only` lets the first PPO updates fit the critic alone, so the
   advantages of a random critic cannot undo the actor.

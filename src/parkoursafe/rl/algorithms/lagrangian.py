@@ -2,7 +2,7 @@
 
 The constrained problem ``max_theta J_R  s.t.  J_C <= d`` is relaxed to
 ``min_{lambda >= 0} max_theta  J_R - lambda * (J_C - d)``. The policy ascends the Lagrangian
-(PPO-Lagrangian's combined advantage, see :mod:`parkoursafe.rl.ppo_lagrangian`); the multiplier
+(PPO-Lagrangian's combined advantage, see :mod:`parkoursafe.rl.algorithms.ppo_lagrangian`); the multiplier
 descends it. Two multipliers are provided, both with the same interface:
 
 * :class:`Lagrangian` -- projected gradient descent on ``-lambda * (J_C - d)`` (OmniSafe's

@@ -2,7 +2,7 @@
 
 `AvoidPolicy` loads the avoid policy's TorchScript export (``assets/policies/<name>/policy.pt``, written by
 PPOLagrangianRunner.export_policy: the deterministic actor with its observation normaliser) or its ONNX
-export (``policy.onnx``, rl/onnx_export.py) and acts on
+export (``policy.onnx``, rl/export/onnx_export.py) and acts on
 the observation group "avoid" (the 57-D layout of `envs.avoid.avoid_policy_observation`; the group
 "policy" of AvoidEnv is accepted too). The exported actor is feed-forward, so `reset` has no state to
 clear; a recurrent export is refused because rsl-rl's TorchScript exporters reset every world at once.
@@ -17,7 +17,7 @@ import torch
 from tensordict import TensorDict
 
 from parkoursafe.rl.checkpoint import file_sha256
-from parkoursafe.rl.onnx_export import load_exported
+from parkoursafe.rl.export.onnx_export import load_exported
 
 
 class AvoidPolicy:
@@ -71,7 +71,7 @@ class AvoidPolicyOnDepth:
   """The avoid policy on Depth2Ray's rays from the depth camera instead of the privileged fan (the
   paper's deployment, Sec. III-D): the last R columns of its observation (the encoded rays, the last
   block of `avoid_policy_observation`) are replaced by `depth2ray(obs[depth_key])`. `depth_key` is the
-  camera view in the net's depth range (rl/depth2ray.py camera_view). Same interface as AvoidPolicy."""
+  camera view in the net's depth range (rl/models/depth2ray.py camera_view). Same interface as AvoidPolicy."""
 
   def __init__(self, avoid: AvoidPolicy, depth2ray, depth_key: str = "depth", clip: float = 100.0):
     self.avoid, self.depth2ray, self.depth_key, self.clip = avoid, depth2ray.eval(), depth_key, float(clip)

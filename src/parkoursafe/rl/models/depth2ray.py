@@ -14,7 +14,7 @@ from depth, so the avoid policy can run on the depth camera instead of privilege
   :func:`ray_errors_m` -- per-ray and overall absolute error in metres.
 * :class:`DepthRays` -- the callable ``depth_to_rays(env)`` AvoidEnv takes for ``ray_source: depth``.
 
-Under ``torchrun`` (:mod:`parkoursafe.rl.distributed`) every rank holds its own samples: ``fit_depth2ray``
+Under ``torchrun`` (:mod:`parkoursafe.rl.runners.distributed`) every rank holds its own samples: ``fit_depth2ray``
 averages the gradients and the BatchNorm statistics over ranks (every rank takes the same number of
 batches), and ``ray_errors_m`` / ``mean_rays_baseline_mae`` score all ranks' samples together; they are
 collectives then, called on every rank.
@@ -31,9 +31,9 @@ import torch
 import torch.nn as nn
 
 from parkoursafe.config import bounded, from_dict, to_dict
-from parkoursafe.rl import distributed
+from parkoursafe.rl.runners import distributed
 from parkoursafe.rl.checkpoint import CheckpointError, CheckpointNotFoundError, atomic_save
-from parkoursafe.rl.stop import StopOnSignal
+from parkoursafe.rl.runners.stop import StopOnSignal
 
 DEPTH2RAY_FORMAT = "parkoursafe.depth2ray"
 

@@ -1,6 +1,6 @@
-"""Runner of the parkour teacher: rsl-rl's OnPolicyRunner driving :class:`~parkoursafe.rl.roa.ROAPPO`.
+"""Runner of the parkour teacher: rsl-rl's OnPolicyRunner driving :class:`~parkoursafe.rl.algorithms.roa.ROAPPO`.
 
-It reuses :class:`~parkoursafe.rl.runner.PPOLagrangianRunner`'s loop and machinery unchanged
+It reuses :class:`~parkoursafe.rl.runners.runner.PPOLagrangianRunner`'s loop and machinery unchanged
 (``learn(n, max_minutes)``, completed-iteration counting, atomic checkpoints with RNG and env
 state, NaN guards, TorchScript/ONNX export, TensorBoard) and swaps the safe-RL parts for ROA's:
 no cost critic or Lagrange multiplier; checkpoints (format ``parkoursafe.roa_ppo``) hold the
@@ -21,14 +21,14 @@ import torch
 
 from parkoursafe.config import to_dict
 from parkoursafe.rl.checkpoint import CheckpointError, plain, read_checkpoint
-from parkoursafe.rl.roa import ROAPPO
-from parkoursafe.rl.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, _fmt
+from parkoursafe.rl.algorithms.roa import ROAPPO
+from parkoursafe.rl.runners.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, _fmt
 
 __all__ = ["ROARunner", "ROA_CHECKPOINT_FORMAT", "load_roa_checkpoint"]
 
 ROA_CHECKPOINT_FORMAT = "parkoursafe.roa_ppo"
 ROA_CHECKPOINT_VERSION = 1
-DEFAULT_ROA_ALGORITHM = "parkoursafe.rl.roa:ROAPPO"
+DEFAULT_ROA_ALGORITHM = "parkoursafe.rl.algorithms.roa:ROAPPO"
 REQUIRED_KEYS = ("format", "format_version", "iter", "actor_state_dict", "critic_state_dict", "optimizer_state_dict",
                  "history_optimizer_state_dict", "roa_state", "rng_state", "config")
 LOAD_PARTS = ("actor", "critic", "optimizer", "iteration", "rnd", "roa", "rng", "env")

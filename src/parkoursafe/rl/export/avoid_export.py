@@ -17,7 +17,7 @@ from pathlib import Path
 import torch
 
 from parkoursafe.rl.checkpoint import CheckpointError
-from parkoursafe.rl.teacher_export import EXPORT_NAME, export_in_folder
+from parkoursafe.rl.export.teacher_export import EXPORT_NAME, export_in_folder
 
 
 def find_avoid_export(path: str | os.PathLike) -> Path:

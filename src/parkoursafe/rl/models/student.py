@@ -166,7 +166,7 @@ def export_student(actor: StudentActor, folder: str | os.PathLike, action_clip: 
   import copy
   import json
 
-  from parkoursafe.rl.onnx_export import export_onnx, onnx_available
+  from parkoursafe.rl.export.onnx_export import export_onnx, onnx_available
 
   folder = Path(folder)
   folder.mkdir(parents=True, exist_ok=True)
@@ -201,7 +201,7 @@ class OnnxStudent:
   def __init__(self, path: str | os.PathLike):
     import json
 
-    from parkoursafe.rl.onnx_export import OnnxModule
+    from parkoursafe.rl.export.onnx_export import OnnxModule
 
     path = Path(path)
     cfg_file = path.parent / "student_cfg.json"
@@ -297,7 +297,7 @@ class ParkourPolicy:
 
   @classmethod
   def teacher(cls, path, obs_groups=("proprio", "scan", "priv", "history"), device="cpu"):
-    from parkoursafe.rl.onnx_export import load_exported
+    from parkoursafe.rl.export.onnx_export import load_exported
 
     try:
       module = load_exported(path, device)
@@ -306,7 +306,7 @@ class ParkourPolicy:
     except Exception as e:
       raise CheckpointError(f"{path} is neither a student checkpoint nor a TorchScript teacher export "
                             f"[{type(e).__name__}]") from e
-    from parkoursafe.rl.teacher_export import teacher_action_clip, teacher_run_config
+    from parkoursafe.rl.export.teacher_export import teacher_action_clip, teacher_run_config
 
     clip = teacher_action_clip(teacher_run_config(path))
     return cls(teacher=module.eval(), teacher_groups=obs_groups, device=device, clip_actions=clip)
@@ -345,7 +345,7 @@ class ParkourPolicy:
   def check_fits(self, obs: TensorDict, num_actions: int, path="") -> None:
     """One world's observation through the policy, its recurrent state untouched: another observation
     or action size fails here, naming the file, not mid-rollout."""
-    from parkoursafe.rl.policies import _check_forward
+    from parkoursafe.rl.models.policies import _check_forward
 
     if not self.is_student:
       x = torch.cat([obs[g][:1] for g in self._teacher_groups], dim=1).float()

@@ -10,7 +10,7 @@ that chunk (truncated BPTT; the state is detached between chunks and zeroed for 
 The depth encoder is a function of the frame, so it runs every step; only at steps whose frame is
 new (``env.depth_refreshed``) does it keep its graph, which bounds the autograd memory to the
 refreshes (10 Hz) while the forward values are exactly those of the runtime
-(:class:`~parkoursafe.rl.student.ParkourPolicy`).
+(:class:`~parkoursafe.rl.models.student.ParkourPolicy`).
 
 :class:`DistillRunner` follows PPOLagrangianRunner's conventions: ``learn(n, max_minutes)``,
 atomic checkpoints ``model_<k>.pt`` (format ``parkoursafe.depth_student``) with the optimizer, the
@@ -18,7 +18,7 @@ GRU state, the env state and the RNG, so a resumed run equals an uninterrupted o
 CPU; TensorBoard scalars and a progress line; TorchScript exports of the student and of the depth
 encoder at the end.
 
-Under ``torchrun`` (see :mod:`parkoursafe.rl.distributed`) every rank steps its own env (its own seed) on
+Under ``torchrun`` (see :mod:`parkoursafe.rl.runners.distributed`) every rank steps its own env (its own seed) on
 its own device; the student's parameters are broadcast from rank 0 at the start and after a resume, and
 the gradients of every truncated-BPTT chunk are averaged over ranks before clipping and the Adam step, so
 the ranks keep identical students. Only the rank with a ``log_dir`` (rank 0) writes TensorBoard,
@@ -38,11 +38,11 @@ from pathlib import Path
 import torch
 
 from parkoursafe.config import bounded, choice, from_dict, to_dict
-from parkoursafe.rl import distributed
+from parkoursafe.rl.runners import distributed
 from parkoursafe.rl.checkpoint import CheckpointError, atomic_save, capture_rng_state, file_sha256, restore_rng_state
-from parkoursafe.rl.runner import LearnSummary, NonFiniteError, seed_everything
-from parkoursafe.rl.stop import StopOnSignal
-from parkoursafe.rl.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor, StudentConfig,
+from parkoursafe.rl.runners.runner import LearnSummary, NonFiniteError, seed_everything
+from parkoursafe.rl.runners.stop import StopOnSignal
+from parkoursafe.rl.models.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor, StudentConfig,
                                     distillation_loss, export_student, load_student_checkpoint)
 
 
@@ -63,10 +63,10 @@ class DistillConfig:
 def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module, dict]:
   """The ROA actor of a teacher checkpoint (model_*.pt, or a run folder: its latest) or of a teacher
   export (policy.pt with its config.yaml, e.g. the shipped assets/policies/parkour_teacher_clip48_cpu; see
-  rl/teacher_export.py), frozen. Returns (actor, info with path and sha256)."""
+  rl/export/teacher_export.py), frozen. Returns (actor, info with path and sha256)."""
   from parkoursafe.rl import find_latest_checkpoint
-  from parkoursafe.rl.parkour_runner import load_roa_checkpoint
-  from parkoursafe.rl.teacher_export import (export_in_folder, export_train_cfg, find_teacher_export,
+  from parkoursafe.rl.runners.parkour_runner import load_roa_checkpoint
+  from parkoursafe.rl.export.teacher_export import (export_in_folder, export_train_cfg, find_teacher_export,
                                              is_torchscript_file, load_actor_from_export, teacher_action_clip,
                                              teacher_run_config)
 
@@ -91,7 +91,7 @@ def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module,
 
 def _frozen_teacher(train_cfg: dict, obs, device, load_weights, source: str) -> torch.nn.Module:
   """ROAActor from a train config (``actor``, ``obs_groups``), its weights set by `load_weights`, frozen."""
-  from parkoursafe.rl.roa import ROAActor
+  from parkoursafe.rl.algorithms.roa import ROAActor
 
   actor_cfg = {k: v for k, v in dict(train_cfg["actor"]).items() if k != "class_name"}
   try:
