@@ -67,8 +67,8 @@ class DepthEncoder(nn.Module):
     self.head = nn.Sequential(nn.Flatten(), nn.Linear(flat, 128), _act(cfg.activation), nn.Linear(128, cfg.latent_dim))
 
   def forward(self, depth: torch.Tensor) -> torch.Tensor:
-    if not torch.jit.is_tracing() and depth.shape[-2:] != (self.height, self.width):
-      raise ValueError(f"depth frames of shape {tuple(depth.shape[-2:])}, the encoder takes {(self.height, self.width)}")
+    if not torch.jit.is_tracing() and (depth.shape[-2] != self.height or depth.shape[-1] != self.width):
+      raise ValueError(f"depth frames of shape {(depth.shape[-2], depth.shape[-1])}, the encoder takes {(self.height, self.width)}")
     return self.head(self.convs(depth.unsqueeze(1)))
 
 
@@ -105,7 +105,7 @@ class StudentActor(nn.Module):
     return self.action_mlp(torch.cat([hidden, own], dim=1)), yaw, hidden
 
   def forward(self, depth: torch.Tensor, proprio: torch.Tensor, hidden: torch.Tensor):
-    """Traceable single step: returns (actions, yaw, hidden, depth latent)."""
+    """Scriptable single step: returns (actions, yaw, hidden, depth latent)."""
     latent = self.depth_encoder(depth)
     actions, yaw, hidden = self.step(proprio, latent, hidden)
     return actions, yaw, hidden, latent
@@ -157,7 +157,7 @@ def student_from_checkpoint(data: dict, device=None) -> StudentActor:
 def export_student(actor: StudentActor, folder: str | os.PathLike, action_clip: float | None = None,
                    onnx: bool | None = None) -> dict[str, Path]:
   """TorchScript exports: student.pt (depth, proprio, hidden) -> (actions, yaw, hidden, latent) and
-  depth_encoder.pt (depth) -> latent (for the selector), plus student_cfg.json. CPU copies.
+  depth_encoder.pt (depth) -> latent (for the selector), plus student_cfg.json. CPU copies, scripted.
 
   With `onnx` (None: when onnx and onnxruntime are installed) also student.onnx (inputs depth, proprio,
   hidden; outputs actions, yaw, hidden_out, latent) and depth_encoder.onnx, each checked against torch on
@@ -177,8 +177,8 @@ def export_student(actor: StudentActor, folder: str | os.PathLike, action_clip: 
   paths = {"student": folder / "student.pt", "depth_encoder": folder / "depth_encoder.pt",
            "config": folder / "student_cfg.json"}
   with torch.no_grad():
-    torch.jit.trace(cpu, (depth, proprio, hidden)).save(str(paths["student"]))
-    torch.jit.trace(cpu.depth_encoder, (depth,)).save(str(paths["depth_encoder"]))
+    torch.jit.script(cpu).save(str(paths["student"]))  # scripted: no shapes baked in, the frame-size check kept
+    torch.jit.script(cpu.depth_encoder).save(str(paths["depth_encoder"]))
   paths["config"].write_text(json.dumps(to_dict(cfg), indent=2))
   if action_clip is not None:
     paths["runtime"] = folder / STUDENT_RUNTIME_NAME
