@@ -1,8 +1,13 @@
-# Parkour depth student (paper Sec. III-B, phase 2; Extreme Parkour's distillation): DAgger from the
-# teacher (--teacher RUN) into depth + proprio -> GRU -> actions and own yaw. The env block is the
-# teacher's (configs/train_parkour_teacher.yaml: the teacher's observations must keep their shapes)
-# plus the depth camera. Unlisted keys keep their defaults (envs/parkour.py, rl/runners/distill.py, rl/models/student.py).
-iterations: 2000                  # EP distills for a few thousand iterations
+# Parkour depth student (paper Sec. III-B, phase 2; Extreme Parkour's distillation, rsl_rl's
+# learn_vision): DAgger from the teacher (--teacher) into EP's student -- the teacher's history encoder
+# and backbone, copied at the start, with a recurrent depth encoder's latent in the scan latent's place
+# and its own yaw. The env block is the shipped teacher's (assets/policies/parkour_teacher_clip48_cpu/
+# config.yaml: its three kinds, ranges and track length, and the recipe it trained on, from before
+# issue 28) plus the depth camera: the teacher's observations keep their shapes and the student meets
+# the teacher's worlds. Unlisted keys keep their defaults (envs/parkour.py, rl/runners/distill.py,
+# rl/models/student.py).
+#   parkoursafe-train student --teacher assets/policies/parkour_teacher_clip48_cpu [--num-envs N]
+iterations: 3000                  # EP distills for a few thousand iterations
 env:
   num_envs: 4096
   seed: 0
@@ -10,32 +15,22 @@ env:
     pd: {kp: 40.0, kd: 1.0, action_scale: 0.25}
     reset: {base_height: 0.42}
   terrain:
-    kinds: [flat, hurdles, gaps, steps, tilted, obstacle_track]
+    kinds: [hurdles, steps, obstacle_track]   # the teacher's
     num_levels: 10
     num_variants: 4
     seed: 0
     terrain:
-      max_boxes: 8                # tilted needs 8 (start tile, 6 stones, end tile); fewer slots = cheaper collisions
-      num_waypoints: 8            # EP: 8 waypoints per track
+      max_boxes: 8
+      num_waypoints: 8
       track_half_width: 1.0
-      track_length: 16.0          # 6 hurdles 1.2-2.2 m apart need up to 15 m (EP's terrains are 18 m long)
+      track_length: 12.0
       start_yaw_range: 0.1
-      # Extreme Parkour's ranges (utils/terrain.py make_terrain, difficulty d = level / 9). Box terrains
-      # carry no height-field roughness (EP adds +-2-6 cm to every parkour terrain): every bump would be a
-      # box slot of its own, and collision work grows with the slots per world; the tops stay flat.
-      hurdles:                    # EP: 6 hurdles, height U[0.1 + 0.1 d, 0.15 + 0.25 d), thickness 0.1 + 0.3 d,
-        num_hurdles: 6            # 1.2-2.2 m apart
-        spacing: [1.2, 2.2]
-        thickness: [0.1, 0.1]
-        thickness_hard: [0.4, 0.4]
-        height_easy: [0.1, 0.15]
-        height_hard: [0.2, 0.4]
-      gaps:                       # EP: gap 0.1 + 0.7 d, pit depth U(0.2, 1.0); 4 gaps (EP 6) fit our 16 m tracks
-        gap_easy: [0.1, 0.1]
-        gap_hard: [0.8, 0.8]
-        pit_depth_range: [0.2, 1.0]
-      steps: {height_easy: [0.1, 0.1], height_hard: [0.45, 0.45]}   # EP: step height 0.1 + 0.35 d
-      tilted: {tilt_easy: [0.0, 0.05], tilt_hard: [0.35, 0.45], pit_depth_range: [0.2, 1.0]}  # EP pit: U(0.2, 1.0)
+      hurdles:
+        height_easy: [0.05, 0.1]
+        height_hard: [0.4, 0.5]
+      steps:
+        height_easy: [0.05, 0.1]
+        height_hard: [0.4, 0.45]
       obstacle_track:             # the paper's boxes, at climbable heights growing with the level
         num_obstacles: 1
         width: [0.4, 0.8]
@@ -44,7 +39,7 @@ env:
         x_range: [3.0, 5.2]
         y_offset: [0.0, 0.0]
         goal_x: 8.0
-        waypoint_on_box: true     # else in ~55 % of the variants no waypoint lies on the box: going round scores as climbing
+        waypoint_on_box: false    # as the teacher trained
   task:
     episode_length_s: 20.0        # EP
     timer_randomization_s: 0.0
@@ -111,23 +106,36 @@ env:
     dropout_prob: 0.0
   obs:
     use_depth: true
-distill:
+distill:                          # Extreme Parkour's learn_vision
   seed: 0
-  num_steps_per_env: 24
-  gradient_length: 0              # truncated BPTT over the whole 24-step rollout
-  learning_rate: 5.0e-4
+  num_steps_per_env: 120          # EP: 24 frames at the camera's 5-step interval per iteration
+  gradient_length: 60             # two updates per iteration, each through 12 frames (EP: one through all
+                                  # 24, at 192 worlds; with thousands of worlds, more updates per sample)
+  learning_rate: 1.0e-3           # EP's depth_encoder.learning_rate
   max_grad_norm: 1.0
   yaw_weight: 1.0
   teacher_latent: history         # the teacher as deployed (EP labels with the history latent)
-  save_interval: 100
+  init_from_teacher: true         # EP: the student's actor starts as deepcopy(teacher's actor)
+  teacher_steps_iterations: 15    # DAgger's beta: 1 for 15 iterations (the depth encoder alone learns; EP's
+  beta_decay_iterations: 60       # num_pretrain_iter, 0 there), then down to 0 over 60: a student stepping its own
+                                  # actions from the start (or after 10 iterations) fell in nearly every world
+  latent_weight: 1.0              # EP's update_depth_encoder term (off in EP): the depth latent regresses to the
+                                  # teacher's scan latent, which the copied backbone was trained to read
+  save_interval: 50
   print_progress: true
-  student:
+  student:                        # the history encoder and backbone take the teacher's shapes
     depth_height: 58
     depth_width: 87
     proprio_dim: 53
     yaw_slots: [6, 8]
+    terrain_class_slots: [11, 13]
+    hide_terrain_class: true      # a robot does not know whether its terrain is flat
     conv_channels: [16, 32, 64]
-    latent_dim: 32                # the depth latent the selector uses (EP: 32)
-    gru_hidden: 256
-    mlp_dims: [512, 256, 128]
+    depth_feature_dim: 32
+    combine_hidden: 128           # EP's combination MLP
+    latent_dim: 32                # the depth latent in the scan latent's place; the selector's (EP: 32)
+    gru_hidden: 512               # EP
+    yaw_scale: 1.5                # EP
+    yaw_from_goal: true           # the yaw: the goal's direction + the head's correction (EP: from depth alone;
+                                  # on our open tracks that student turned away as soon as it drove)
     activation: elu

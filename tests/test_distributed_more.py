@@ -76,7 +76,7 @@ def test_student_phase_under_torchrun_keeps_ranks_identical_and_resumes(tmp_path
     assert torch.equal(value, r1[key]), f"rank 0's checkpoint differs from rank 1 in {key}"
   last = json.loads((run / "last_run.json").read_text())
   assert last["world_size"] == 2 and last["env_steps"] == 2 * 6 * N * 2  # iterations x steps x worlds x ranks
-  assert (run / "exported" / "student.pt").is_file() and (run / "exported" / "depth_encoder.pt").is_file()
+  assert (run / "exported" / "student.pt").is_file()
   assert '"world_size": 2' in proc.stdout and proc.stdout.count('"phase": "student"') == 1, "rank 0 alone reports"
 
   # a resumed chain under torchrun: every rank loads model_2.pt and the ranks stay one student

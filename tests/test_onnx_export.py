@@ -77,19 +77,28 @@ def test_student_onnx_export_steps_like_the_actor(tmp_path):
   torch.manual_seed(0)
   actor = StudentActor(cfg).eval()
   paths = export_student(actor, tmp_path / "exported", action_clip=0.7, onnx=True)
-  assert {"student_onnx", "depth_encoder_onnx", "runtime"} <= set(paths)
-  enc = load_exported(paths["depth_encoder_onnx"])
-  depth = torch.rand(3, 16, 24)
-  with torch.no_grad():
-    assert torch.allclose(enc(depth), actor.depth_encoder(depth), atol=1e-5)
+  assert {"student", "student_onnx", "runtime"} <= set(paths)
   onnx = ParkourPolicy.load(paths["student_onnx"])
   assert onnx.is_student and onnx.clip_actions == 0.7 and onnx.latent_dim == 8
   ref = ParkourPolicy(actor=actor, clip_actions=0.7)
-  for step in range(4):
-    obs = TensorDict({"depth": torch.rand(3, 16, 24), "proprio": torch.randn(3, 53)}, batch_size=[3])
+  scripted = torch.jit.load(str(paths["student"]))
+  state = actor.initial_state(3)
+  g = torch.Generator().manual_seed(3)
+  for step in range(5):
+    fresh = torch.tensor([True, step % 2 == 0, step == 3])
+    obs = TensorDict({"depth": torch.rand(3, 16, 24, generator=g), "proprio": torch.randn(3, 53, generator=g),
+                      "history": torch.randn(3, 530, generator=g), "depth_fresh": fresh,
+                      "goal_direction": torch.randn(3, 1, generator=g)}, batch_size=[3])
     assert torch.allclose(onnx.act(obs), ref.act(obs), atol=1e-4), step
     assert torch.allclose(onnx.depth_latent, ref.depth_latent, atol=1e-4)
+    with torch.no_grad():  # the TorchScript step, fed its own state back
+      out = scripted(obs["depth"], fresh.float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1],
+                     state[0])
+    state = (out[2], out[3])
+    assert torch.allclose(out[3][:, :8], ref.depth_latent, atol=1e-5), step
     if step == 1:
       done = torch.tensor([True, False, True])
       onnx.reset(done)
       ref.reset(done)
+      keep = (~done)[:, None].float()
+      state = (state[0] * keep, state[1] * keep)

@@ -164,7 +164,12 @@ def env(sim_backend):
 def test_observation_layout(env):
   obs = env.reset()
   assert {k: tuple(v.shape) for k, v in obs.items()} == {
-    "proprio": (N, 53), "scan": (N, 132), "priv": (N, 29), "history": (N, 530), "lin_vel": (N, 3)}
+    "proprio": (N, 53), "scan": (N, 132), "priv": (N, 29), "history": (N, 530), "lin_vel": (N, 3),
+    "goal_direction": (N, 1)}
+  # the goal's direction from the base: the angle of (goal - base) in the base frame
+  to_goal = env.goal_xy - env.base_pos[:, :2]
+  expect = torch.atan2(to_goal[:, 1], to_goal[:, 0]) - env.base_yaw
+  assert torch.allclose(obs["goal_direction"][:, 0], torch.atan2(torch.sin(expect), torch.cos(expect)), atol=1e-6)
   assert NUM_PROPRIO == 53 and NUM_PRIV == 29
   p = obs["proprio"]
   flat = env.bank_is_flat[env.sim.world_terrain]

@@ -84,17 +84,20 @@ def test_switch_hands_control_over_within_one_step(env, policy_files):
   obs = env.reset()
   sel.reset(torch.ones(N, dtype=torch.bool))
   with torch.no_grad():
-    h0 = torch.zeros(N, parkour.actor.cfg.gru_hidden)
-    expected_parkour = parkour.actor(obs["depth"], obs["proprio"], h0)[0]
+    h0, ly0 = parkour.actor.initial_state(N)
+    expected_parkour = parkour.actor(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], ly0,
+                                     h0)[0]
   a = sel.act(obs)
   assert torch.equal(a, expected_parkour) and sel.active.tolist() == [0] * N
   obs, *_ = env.step(a)
   # theta jumps above every prediction: the very next action is the avoid policy's, in every world, while the
   # parkour student still steps (its GRU state advances from the one it had)
   sel.theta = math.inf
-  h1 = parkour._hidden.clone()
+  h1, ly1 = parkour._hidden.clone(), parkour._latent_yaw.clone()
+  assert obs["depth_fresh"].all()  # the first step refreshes every frame: the encoder steps
   with torch.no_grad():
-    expected_hidden = parkour.actor(obs["depth"], obs["proprio"], h1)[2]
+    expected_hidden = parkour.actor(obs["depth"], torch.ones(N), obs["proprio"], obs["history"], obs["goal_direction"], ly1,
+                                    h1)[2]
   a = sel.act(obs)
   assert torch.equal(a, avoid.act(obs)) and sel.active.tolist() == [1] * N
   assert torch.allclose(parkour._hidden, expected_hidden) and not torch.equal(parkour._hidden, h1)
@@ -106,10 +109,11 @@ def test_switch_hands_control_over_within_one_step(env, policy_files):
   assert r.shape == (N,)
   sel.theta = float(r.median())
   obs_before = obs
-  h2 = parkour._hidden.clone()
+  h2, ly2 = parkour._hidden.clone(), parkour._latent_yaw.clone()
   a = sel.act(obs_before)  # same observation, same window content: r_hat unchanged
   with torch.no_grad():
-    p = parkour.actor(obs_before["depth"], obs_before["proprio"], h2)[0]
+    p = parkour.actor(obs_before["depth"], obs_before["depth_fresh"].float(), obs_before["proprio"],
+                      obs_before["history"], obs_before["goal_direction"], ly2, h2)[0]
   use = r > sel.theta
   assert torch.allclose(sel.r_hat, r)
   assert sel.active.tolist() == [0 if u else 1 for u in use.tolist()]

@@ -1,7 +1,9 @@
-"""The parkour depth student on Warp's CPU backend: ParkourEnv/AvoidEnv optional sensors (depth, rays,
-the shared avoid observation), the DAgger loss by hand, ParkourPolicy's reset semantics and teacher
-fallback, and `train_parkour.py --phase student` end to end (trains from a 1-iteration teacher,
-checkpoints, exports the student and its depth encoder, resumes bit for bit, evaluates)."""
+"""The parkour depth student: ParkourEnv/AvoidEnv optional sensors (depth and its per-world freshness,
+rays, the shared avoid observation), Extreme Parkour's DAgger loss by hand, the student's parts
+(started from the teacher, blind to the waypoints and the terrain class, its recurrent depth encoder
+stepping on new frames only), ParkourPolicy's reset semantics and teacher fallback, and
+`train_parkour.py --phase student` end to end (trains from a 1-iteration teacher, checkpoints,
+exports, resumes bit for bit, evaluates)."""
 
 from __future__ import annotations
 
@@ -14,7 +16,8 @@ import yaml
 
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig, AvoidObsConfig, avoid_policy_observation
 from parkoursafe.envs.parkour import ParkourEnv, ParkourEnvConfig, ParkourObsConfig
-from parkoursafe.rl.models.student import ParkourPolicy, StudentActor, StudentConfig, distillation_loss
+from parkoursafe.rl.models.student import (ParkourPolicy, StudentActor, StudentConfig, distillation_loss,
+                                          student_config_for_teacher)
 from parkoursafe.sensors import DepthCameraConfig
 from parkoursafe.terrain.config import ObstacleTrackConfig, TerrainBankConfig, TerrainConfig
 
@@ -122,51 +125,174 @@ def test_avoid_env_depth_group_and_depth_ray_source():
     AvoidEnv(dataclasses.replace(base, obs=AvoidObsConfig(ray_source="depth")), device="cpu", depth_to_rays=fake_depth2ray)
 
 
-# ----------------------------------------------------------------------------- losses, runtime
+def test_depth_fresh_marks_refreshes_and_reset_worlds():
+  env = parkour_env(use_depth=True)
+  obs = env.reset()
+  assert obs["depth_fresh"].dtype == torch.bool and obs["depth_fresh"].all()  # every world's first frame
+  fresh = []
+  for t in range(6):
+    obs, _, done, _ = env.step(torch.zeros(N, 12))
+    assert not done.any()
+    fresh.append(obs["depth_fresh"].tolist())
+  assert fresh == [[f] * N for f in (True, False, False) * 2]  # update_every = 3
+  obs, _, _, _ = env.step(torch.zeros(N, 12))
+  assert env.depth_refreshed and obs["depth_fresh"].all()
+  # a world that ends its episode between refreshes gets its fresh frame at once, alone
+  env.time_left[2] = 0.0
+  obs, _, done, _ = env.step(torch.zeros(N, 12))
+  assert env.depth_refreshed is False and done.tolist() == [False, False, True, False]
+  assert obs["depth_fresh"].tolist() == [False, False, True, False]
+
+
+# ----------------------------------------------------------------------------- losses, the student
 def test_dagger_loss_by_hand():
-  a = torch.tensor([[1.0, 2.0], [0.0, 0.0]])
-  t = torch.tensor([[0.0, 0.0], [1.0, 1.0]])
-  yaw, yaw_t = torch.tensor([[0.5, 0.0]]), torch.tensor([[0.0, 1.0]])
+  # Extreme Parkour's: batch means of the L2 norms of the errors (algorithms/ppo.py update_depth_actor)
+  a = torch.tensor([[3.0, 4.0], [0.0, 0.0]])
+  t = torch.tensor([[0.0, 0.0], [1.0, 0.0]])
+  yaw, yaw_t = torch.tensor([[0.6, 0.0], [0.0, 0.0]]), torch.tensor([[0.0, 0.8], [0.0, 2.0]])
   total, la, ly = distillation_loss(a, t, yaw, yaw_t, yaw_weight=2.0)
-  assert la.item() == pytest.approx((1 + 4 + 1 + 1) / 4)  # 1.75
-  assert ly.item() == pytest.approx((0.25 + 1.0) / 2)  # 0.625
-  assert total.item() == pytest.approx(1.75 + 2.0 * 0.625)
+  assert la.item() == pytest.approx((5.0 + 1.0) / 2)
+  assert ly.item() == pytest.approx((1.0 + 2.0) / 2)
+  assert total.item() == pytest.approx(3.0 + 2.0 * 1.5)
+  # the yaw is scored where the encoder stepped only
+  _, _, ly_masked = distillation_loss(a, t, yaw, yaw_t, yaw_mask=torch.tensor([True, False]))
+  assert ly_masked.item() == pytest.approx(1.0)
+  assert distillation_loss(a, t, yaw, yaw_t, yaw_mask=torch.tensor([False, False]))[2].item() == 0.0
   # the teacher's labels through the env's clip: [[0, 0], [3, -5]] -> [[0, 0], [1.2, -1.2]]
   t_far = torch.tensor([[0.0, 0.0], [3.0, -5.0]])
   _, la_clip, _ = distillation_loss(a, t_far, yaw, yaw_t, label_clip=1.2)
-  assert la_clip.item() == pytest.approx((1 + 4 + 1.2 ** 2 + 1.2 ** 2) / 4)
+  assert la_clip.item() == pytest.approx((5.0 + (1.2 ** 2 + 1.2 ** 2) ** 0.5) / 2)
 
 
-def small_student() -> StudentActor:
+SMALL_STUDENT = dict(depth_height=16, depth_width=24, conv_channels=(4, 4, 4), gru_hidden=16, mlp_dims=(32,),
+                     history_latent_dim=20)
+
+
+def test_dagger_beta_schedule_by_hand():
+  from parkoursafe.rl.runners.distill import dagger_beta
+
+  assert [dagger_beta(i, 2, 3) for i in range(7)] == [1.0, 1.0, 0.75, 0.5, 0.25, 0.0, 0.0]
+  assert [dagger_beta(i, 0, 0) for i in range(2)] == [0.0, 0.0]  # EP: the student steps from the start
+  assert [dagger_beta(i, 1, 0) for i in range(3)] == [1.0, 0.0, 0.0]
+
+
+def small_student(**kw) -> StudentActor:
   torch.manual_seed(0)
-  return StudentActor(StudentConfig(depth_height=16, depth_width=24, gru_hidden=16, mlp_dims=(32,))).eval()
+  return StudentActor(StudentConfig(**{**SMALL_STUDENT, **kw})).eval()
 
 
-def test_student_ignores_waypoint_yaw_and_uses_its_own():
-  actor = small_student()
-  p = torch.randn(3, 53)
-  q = p.clone()
-  q[:, 6:8] = 5.0  # the env's waypoint yaw errors are hidden from the student
-  h = actor.initial_hidden(3)
-  depth = torch.rand(3, 16, 24) - 0.5
+def student_obs(n: int = 3, seed: int = 0) -> dict:
+  g = torch.Generator().manual_seed(seed)
+  return {"proprio": torch.randn(n, 53, generator=g), "history": torch.randn(n, 530, generator=g),
+          "depth": torch.rand(n, 16, 24, generator=g) - 0.5, "depth_fresh": torch.ones(n, dtype=torch.bool),
+          "goal_direction": torch.rand(n, 1, generator=g) - 0.5}
+
+
+def small_teacher():
+  from tensordict import TensorDict
+
+  from parkoursafe.rl.algorithms.roa import ROAActor
+
+  obs = TensorDict({"proprio": torch.zeros(2, 53), "scan": torch.zeros(2, 132), "priv": torch.zeros(2, 29),
+                    "history": torch.zeros(2, 530)}, batch_size=[2])
+  torch.manual_seed(1)
+  return ROAActor(obs, {"actor": ["proprio", "scan", "priv", "history"]}, "actor", 12, hidden_dims=(32, 16)).eval()
+
+
+def test_student_starts_as_its_teacher():
+  # EP's depth actor is deepcopy(teacher's actor): fed the teacher's scan latent and the true yaw, the
+  # student acts exactly as the teacher (on a history whose heading slots are 0, as EP keeps it)
+  teacher = small_teacher()
+  cfg = student_config_for_teacher(StudentConfig(**SMALL_STUDENT), teacher)
+  assert cfg.mlp_dims == (32, 16) and cfg.history_encoder == "conv" and cfg.history_latent_dim == 20
+  student = StudentActor(dataclasses.replace(cfg, hide_terrain_class=False)).eval()
+  student.load_teacher_weights(teacher)
+  obs = student_obs(4)
+  obs["history"].view(4, 10, 53)[:, :, 6:8] = 0.0
+  obs["scan"], obs["priv"] = torch.randn(4, 132), torch.randn(4, 29)
   with torch.no_grad():
-    assert all(torch.equal(x, y) for x, y in zip(actor(depth, p, h), actor(depth, q, h)))
+    latent = teacher.scan_encoder(obs["scan"])
+    latent_yaw = torch.cat([latent, obs["proprio"][:, 6:8] / student.yaw_scale], dim=1)
+    actions, yaw = student.act(obs["proprio"], obs["history"], obs["goal_direction"], latent_yaw)
+    assert torch.allclose(yaw, obs["proprio"][:, 6:8])
+    assert torch.allclose(actions, teacher.act_inference(obs, latent="history"), atol=1e-6)
+  # a fresh student does not: its backbone is its own
+  with torch.no_grad():
+    other = StudentActor(cfg).act(obs["proprio"], obs["history"], obs["goal_direction"], latent_yaw)[0]
+  assert not torch.allclose(other, actions, atol=1e-3)
+  with pytest.raises(ValueError, match="does not fit"):
+    StudentActor(dataclasses.replace(cfg, mlp_dims=(64,))).load_teacher_weights(teacher)
+
+
+def test_student_sees_neither_the_waypoints_nor_the_terrain_class():
+  actor = small_student()
+  obs = student_obs()
+  moved = {k: v.clone() for k, v in obs.items()}
+  moved["proprio"][:, 6:8] = 5.0  # the env's waypoint yaw errors
+  moved["history"].view(3, 10, 53)[:, :, 6:8] = -3.0  # ... and their past values
+  moved["proprio"][:, 11:13] = torch.tensor([0.0, 1.0])  # the "flat terrain" flags
+  moved["history"].view(3, 10, 53)[:, :, 11:13] = torch.tensor([0.0, 1.0])
+  state = actor.initial_state(3)
+  with torch.no_grad():
+    a = actor(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1], state[0])
+    b = actor(moved["depth"], moved["depth_fresh"].float(), moved["proprio"], moved["history"], moved["goal_direction"], state[1], state[0])
+  assert all(torch.equal(x, y) for x, y in zip(a, b))
+  # with the class shown (hide_terrain_class false), the flags reach it; the waypoints still do not
+  shown = small_student(hide_terrain_class=False)
+  with torch.no_grad():
+    c = shown(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1], state[0])
+    d = shown(moved["depth"], moved["depth_fresh"].float(), moved["proprio"], moved["history"], moved["goal_direction"], state[1], state[0])
+  assert not torch.equal(c[0], d[0])
+  # its yaw is its own prediction, written into the proprio its backbone reads; with yaw_from_goal, a
+  # correction to the goal's direction
+  assert torch.allclose(a[1], actor.yaw_scale * a[3][:, -2:])
+  goal = small_student(yaw_from_goal=True)
+  with torch.no_grad():
+    e = goal(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1],
+             state[0])
+    turned = goal(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"] + 0.3,
+                  state[1], state[0])
+  assert torch.allclose(e[1], goal.yaw_scale * e[3][:, -2:] + obs["goal_direction"])
+  assert torch.allclose(turned[1], e[1] + 0.3) and not torch.equal(turned[0], e[0])
+
+
+def test_recurrent_depth_encoder_steps_on_new_frames_only():
+  policy = ParkourPolicy(actor=small_student())
+  obs = student_obs()
+  policy.act(obs)
+  h, ly = policy._hidden.clone(), policy._latent_yaw.clone()
+  held = dict(obs, depth=torch.rand(3, 16, 24) - 0.5, depth_fresh=torch.tensor([False, True, False]))
+  policy.act(held)
+  # worlds 0 and 2 keep their state and latent though their frame changed; world 1 steps
+  assert torch.equal(policy._hidden[0], h[0]) and torch.equal(policy._latent_yaw[2], ly[2])
+  assert not torch.allclose(policy._hidden[1], h[1])
+  # the CPU runtime's encoder on the fresh rows alone equals the exported step's batched one
+  ref = small_student()
+  state = ref.initial_state(3)
+  with torch.no_grad():
+    out = ref(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1],
+              state[0])
+    out = ref(held["depth"], held["depth_fresh"].float(), held["proprio"], held["history"], held["goal_direction"], out[3],
+              out[2])
+  assert torch.allclose(out[2], policy._hidden, atol=1e-6) and torch.allclose(out[3], policy._latent_yaw, atol=1e-6)
 
 
 def test_parkour_policy_resets_only_masked_worlds():
   policy = ParkourPolicy(actor=small_student())
-  obs = {"proprio": torch.randn(3, 53), "depth": torch.rand(3, 16, 24) - 0.5}
+  obs = student_obs()
   first = policy.act(obs)
   assert first.shape == (3, 12) and policy.depth_latent.shape == (3, 32) and policy.latent_dim == 32
   policy.act(obs)
-  h = policy._hidden.clone()
+  h, ly = policy._hidden.clone(), policy._latent_yaw.clone()
   assert (h != 0).any(dim=1).all()
   policy.reset(torch.tensor([False, True, False]))
   assert torch.equal(policy._hidden[0], h[0]) and torch.equal(policy._hidden[2], h[2])
-  assert (policy._hidden[1] == 0).all()
+  assert (policy._hidden[1] == 0).all() and (policy._latent_yaw[1] == 0).all() and torch.equal(policy._latent_yaw[0], ly[0])
   # a world after its reset acts as on its very first step; the others carry their state on
   again = policy.act(obs)
   assert torch.allclose(again[1], first[1]) and not torch.allclose(again[0], first[0])
+  with pytest.raises(KeyError, match="depth_fresh"):
+    ParkourPolicy(actor=small_student()).act({k: v for k, v in obs.items() if k != "depth_fresh"})
 
 
 def test_teacher_fallback_has_no_depth_latent(tmp_path):
@@ -210,12 +336,15 @@ def configs(tmp_path_factory):
   tr["algorithm"]["roa_cfg"].update(adaptation_mini_batches=1)
   (d / "teacher.yaml").write_text(yaml.safe_dump(teacher))
   student = yaml.safe_load((ROOT / "configs" / "train_parkour_student.yaml").read_text())
-  assert student["env"]["terrain"] == yaml.safe_load((ROOT / "configs" / "train_parkour_teacher.yaml").read_text())[
-    "env"]["terrain"], "the student's env block must stay the teacher's"
+  shipped = yaml.safe_load((ROOT / "assets" / "policies" / "parkour_teacher_clip48_cpu" / "config.yaml").read_text())
+  assert student["env"]["terrain"]["kinds"] == shipped["env"]["terrain"]["kinds"], "the student meets its teacher's worlds"
+  for key in ("track_length", "hurdles", "steps"):
+    assert student["env"]["terrain"]["terrain"][key] == shipped["env"]["terrain"]["terrain"][key], key
   _small_env(student["env"])
   student["env"]["depth"].update(SMALL_DEPTH, update_every=2)
-  student["distill"].update(num_steps_per_env=6, gradient_length=3, save_interval=1, print_progress=False)
-  student["distill"]["student"].update(depth_height=16, depth_width=24, gru_hidden=16, mlp_dims=[32])
+  student["distill"].update(num_steps_per_env=6, gradient_length=3, save_interval=1, print_progress=False,
+                            teacher_steps_iterations=1)
+  student["distill"]["student"].update(depth_height=16, depth_width=24, conv_channels=[4, 4, 4], gru_hidden=16)
   (d / "student.yaml").write_text(yaml.safe_dump(student))
   return d
 
@@ -232,25 +361,42 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   assert straight["total_iterations"] == 3 and straight["teacher"]["iter"] == 1
   run_dir = Path(straight["run_dir"])
   assert (run_dir / "model_3.pt").exists() and list(run_dir.glob("events.out.tfevents.*"))
-  enc = torch.jit.load(str(run_dir / "exported" / "depth_encoder.pt"))
-  assert enc(torch.zeros(5, 16, 24)).shape == (5, 32)
+  assert not (run_dir / "exported" / "depth_encoder.pt").exists()
   stud = torch.jit.load(str(run_dir / "exported" / "student.pt"))
-  assert [t.shape[1] for t in stud(torch.zeros(2, 16, 24), torch.zeros(2, 53), torch.zeros(2, 16))] == [12, 2, 16, 32]
+  ckpt3 = torch.load(run_dir / "model_3.pt", weights_only=True)
+  assert ckpt3["distill_cfg"]["teacher_steps_iterations"] == 1  # iteration 1 stepped the teacher, 2 and 3 the student
+  # while the teacher steps, the depth encoder alone learns: the backbone is still the teacher's after
+  # iteration 1, and the student's own after iteration 2
+  from parkoursafe.rl.runners.parkour_runner import load_roa_checkpoint
+
+  teacher_sd = load_roa_checkpoint(Path(teacher["run_dir"]) / "model_1.pt", map_location="cpu")["actor_state_dict"]
+  it1 = torch.load(run_dir / "model_1.pt", weights_only=True)["student_state_dict"]
+  it2 = torch.load(run_dir / "model_2.pt", weights_only=True)["student_state_dict"]
+  for key in ("mlp.0.weight", "history_encoder.encoder.0.weight"):
+    assert torch.equal(it1[key], teacher_sd[key]) and not torch.equal(it2[key], teacher_sd[key]), key
+  assert not torch.equal(it1["depth_encoder.gru.weight_hh"], it2["depth_encoder.gru.weight_hh"])
+  # the student started as the teacher: its backbone took the teacher's shapes (hidden_dims [32] above)
+  assert ckpt3["student_cfg"]["mlp_dims"] == [32] and ckpt3["student_cfg"]["history_latent_dim"] == 20
 
   half = run(*common, "--teacher", teacher["run_dir"], "--name", "chained", "--iterations", 2)
   resumed = run(*common, "--resume", half["run_dir"], "--iterations", 3)  # the checkpoint names the teacher
   assert resumed["iterations_done"] == 1 and resumed["total_iterations"] == 3
   a = torch.load(run_dir / "model_3.pt", weights_only=True)
   b = torch.load(Path(half["run_dir"]) / "model_3.pt", weights_only=True)
-  for key in ("student_state_dict", "optimizer_state_dict", "hidden", "env_state", "rng_state", "iter", "tot_steps"):
+  for key in ("student_state_dict", "optimizer_state_dict", "hidden", "latent_yaw", "env_state", "rng_state", "iter",
+              "tot_steps"):
     assert_identical(a[key], b[key], key)
   # the checkpoint's runtime equals the export, and it clips as the teacher trained (inherited by the student)
   teacher_clip = yaml.safe_load((configs / "teacher.yaml").read_text())["env"]["parkour"]["clip_actions"]
   assert a["action_clip"] == teacher_clip == 4.8 == a["teacher"]["action_clip"]
   policy = ParkourPolicy.load(run_dir)
   assert policy.clip_actions == teacher_clip
-  x = {"proprio": torch.randn(2, 53), "depth": torch.rand(2, 16, 24) - 0.5}
-  assert torch.allclose(policy.act(x), stud(x["depth"], x["proprio"], torch.zeros(2, 16))[0], atol=1e-6)
+  x = {"proprio": torch.randn(2, 53), "depth": torch.rand(2, 16, 24) - 0.5, "history": torch.randn(2, 530),
+       "depth_fresh": torch.ones(2, dtype=torch.bool), "goal_direction": torch.randn(2, 1)}
+  h0, ly0 = policy.actor.initial_state(2)
+  scripted = stud(x["depth"], torch.ones(2), x["proprio"], x["history"], x["goal_direction"], ly0, h0)[0]
+  scripted = scripted.clamp(-teacher_clip, teacher_clip)
+  assert torch.allclose(policy.act(x), scripted, atol=1e-6)
   # the deployable copy: no optimizer/env/RNG state, same policy
   from parkoursafe.rl.models.student import save_deployable_student
   slim = save_deployable_student(run_dir / "model_3.pt", tmp_path / "ship" / "student.pt")
@@ -325,3 +471,15 @@ def test_parkour_runtime_clips_its_actions_as_its_training_env(tmp_path):
   assert student_action_clip({}) == LEGACY_STUDENT_ACTION_CLIP == 1.2 and student_action_clip({"action_clip": 4.8}) == 4.8
   raw = ParkourPolicy(teacher=torch.jit.load(str(tmp_path / "two" / "policy.pt")), teacher_groups=["proprio"]).act(obs)
   assert raw.abs().max() == pytest.approx(3.0)
+
+
+def test_exported_student_refuses_frames_of_another_size(tmp_path):
+  from parkoursafe.rl.models.student import export_student
+
+  actor = small_student()
+  stud = torch.jit.load(str(export_student(actor, tmp_path, onnx=False)["student"]))
+  h, ly = actor.initial_state(2)
+  args = (torch.ones(2), torch.zeros(2, 53), torch.zeros(2, 530), torch.zeros(2, 1), ly, h)
+  assert stud(torch.zeros(2, 16, 24), *args)[0].shape == (2, 12)
+  with pytest.raises(Exception, match="the encoder takes"):
+    stud(torch.zeros(2, 58, 87), *args)

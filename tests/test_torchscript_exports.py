@@ -43,6 +43,7 @@ def _random_inputs(module: torch.nn.Module, cfg: StudentConfig, n: int, g: torch
     "fresh": lambda: torch.randint(0, 2, (n,), generator=g).float(),
     "proprio": lambda: torch.randn(n, cfg.proprio_dim, generator=g),
     "history": lambda: torch.randn(n, cfg.history_len * cfg.proprio_dim, generator=g),
+    "goal_direction": lambda: torch.randn(n, 1, generator=g),
     "latent_yaw": lambda: torch.randn(n, cfg.latent_dim + 2, generator=g),
     "hidden": lambda: torch.randn(n, cfg.gru_hidden, generator=g),
   }

@@ -23,7 +23,7 @@ episode counts and 95 % CIs.
 
 The student (parkoursafe.rl.models.student / distill) drives, the teacher's ROA actor labels; checkpoints
 model_<k>.pt (format parkoursafe.depth_student, exact resume; --resume needs no --teacher, the
-checkpoint names it), exported/student.pt and exported/depth_encoder.pt (TorchScript; the
+checkpoint names it), exported/student.pt (TorchScript; the
 selector's depth latents). `--eval-episodes N`: student and teacher on the same eval worlds ->
 eval.json / eval.md (waypoint fraction and fall rate, with the difference).
 
@@ -250,6 +250,10 @@ def train_student(args) -> dict:
   yaw = (PROPRIO_SLICES["delta_yaw"].start, PROPRIO_SLICES["delta_next_yaw"].stop)
   if tuple(cfg.distill.student.yaw_slots) != yaw:
     raise ValueError(f"{args.config}: distill.student.yaw_slots must be {list(yaw)} (ParkourEnv's PROPRIO_LAYOUT)")
+  flags = (PROPRIO_SLICES["parkour_terrain"].start, PROPRIO_SLICES["flat_terrain"].stop)
+  if tuple(cfg.distill.student.terrain_class_slots) != flags:
+    raise ValueError(f"{args.config}: distill.student.terrain_class_slots must be {list(flags)} (ParkourEnv's "
+                     "PROPRIO_LAYOUT)")
   device = resolve_device(rank_device(args.device))
   check_world_memory(cfg.env.num_envs, device, cfg.distill.num_steps_per_env)
   run_dir = prepare_run_folder(args, "student", cfg, allow_other=True)  # its phase now, its settings below
@@ -271,10 +275,8 @@ def train_student(args) -> dict:
   # under torchrun every rank simulates its own worlds (its own seed); rank 0 alone logs and checkpoints
   env = ParkourEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
   teacher_actor, teacher_info = load_teacher(teacher_path, env.get_observations(), device)
-  latent = cfg.distill.teacher_latent
-  runner = DistillRunner(env, lambda obs: teacher_actor.act_inference(obs, latent=latent), cfg.distill,
-                         log_dir=str(run_dir) if rank == 0 else None, device=str(env.device),
-                         teacher_info=teacher_info)
+  runner = DistillRunner(env, teacher_actor, cfg.distill, log_dir=str(run_dir) if rank == 0 else None,
+                         device=str(env.device), teacher_info=teacher_info)
   runner.run_config = plain_config(cfg)  # saved in each checkpoint: a resume is checked against it
   write_run_folder(run_dir, "student", args.config, cfg, {"env.num_envs": args.num_envs})
   if ckpt is not None:

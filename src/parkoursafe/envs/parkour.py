@@ -23,6 +23,8 @@ Observation groups (all flat (N, D) float tensors):
   history (530)  the 10 previous proprio vectors, oldest first (a per-world ring buffer, filled
                  with the current proprio at reset), flattened
   lin_vel (3)    base linear velocity (base frame) * 2: critic only (EP's "priv_explicit")
+  goal_direction (1) the angle from the base heading to the episode's goal (rad, wrapped): what the
+                 avoid policy knows of the goal (odometry and the goal), for a student that heads for it
 
 Optional sensors (off by default; the student, the selector and the evaluation turn them on):
 
@@ -30,6 +32,9 @@ Optional sensors (off by default; the student, the selector and the evaluation t
                  cfg ``depth``), normalised to [-0.5, 0.5], refreshed every ``depth.update_every``
                  steps with ``depth.latency`` refreshes of delay; reset worlds get a fresh frame.
                  ``env.depth_refreshed`` (python bool) tells whether this step's update rendered.
+  depth_fresh (N,) with ``obs.use_depth``: bool, True where ``depth`` is a frame delivered at this step
+                 (a refresh, or the world's reset): the student's recurrent depth encoder steps only
+                 on those (Extreme Parkour runs it at the camera's rate, not the policy's)
   rays (11)      with ``obs.use_rays``: the RayFan (``env.ray_fan``, cfg ``rays``), log-encoded
   avoid (57)     with ``obs.use_rays``: the avoid policy's actor observation from
                  `parkoursafe.envs.avoid.avoid_policy_observation` (scales ``avoid_obs``), whose
@@ -273,6 +278,10 @@ class ParkourEnv(NavigationEnv):
     self.contacts = ContactSensor(sim, cfg.contacts)
     if cfg.obs.use_depth:
       self.depth_camera = DepthCamera(sim, cfg.depth)  # its constructor renders every world
+      # constants to point at (a step reassigns, never writes in place: see reset's note on inference mode)
+      self._fresh_all = torch.ones(n, dtype=torch.bool, device=dev)
+      self._fresh_none = torch.zeros(n, dtype=torch.bool, device=dev)
+      self._depth_fresh = self._fresh_all
     if cfg.obs.use_rays:
       self.ray_fan = RayFan(sim, cfg.rays)
     rc = cfg.sim.robot if cfg.sim is not None else RobotConfig()
@@ -419,6 +428,7 @@ class ParkourEnv(NavigationEnv):
     self._hist_pending |= m
     if self.depth_camera is not None:  # the simulator has reset these worlds: fresh frames in every latency slot
       self.depth_camera.reset(m)
+      self._depth_fresh = self._depth_fresh | m
 
   def _perturb_joints(self, m1: torch.Tensor, noise: Range) -> None:
     """Joint positions of the reset worlds: default + U(noise) per joint, inside the joint ranges. The
@@ -493,6 +503,8 @@ class ParkourEnv(NavigationEnv):
     if self._camera_due:  # once per step (not again after the resets inside it: reset() renders those worlds)
       self._camera_due = False
       self.depth_refreshed = self.depth_camera.update() if self.depth_camera is not None else False
+      if self.depth_camera is not None:
+        self._depth_fresh = self._fresh_all if self.depth_refreshed else self._fresh_none
 
   def trunk_contact(self) -> torch.Tensor:
     self._ensure_task()
@@ -619,9 +631,11 @@ class ParkourEnv(NavigationEnv):
     self.history.push(entry)
     clip = lambda x: torch.clamp(x, -o.clip, o.clip)  # noqa: E731
     groups = dict(proprio=clip(proprio), scan=self.seen_scan.clone(), priv=self.privileged_params(),
-                  history=clip(history), lin_vel=clip(self.base_lin_vel * o.lin_vel_scale))
+                  history=clip(history), lin_vel=clip(self.base_lin_vel * o.lin_vel_scale),
+                  goal_direction=self.goal_direction_error[:, None].clone())
     if self.depth_camera is not None:
       groups["depth"] = self.depth_camera.image.clone()  # the camera overwrites its buffer in place
+      groups["depth_fresh"] = self._depth_fresh.clone()
       if self.depth_camera.image_far is not None:
         groups["depth_far"] = self.depth_camera.image_far.clone()  # depth.far_view: Depth2Ray's range
     if self.ray_fan is not None:

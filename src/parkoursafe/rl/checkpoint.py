@@ -81,10 +81,11 @@ def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
 
 
 def read_checkpoint(path: str | os.PathLike, fmt: str, version: int, required: tuple[str, ...],
-                    map_location: str | torch.device | None = None, format_hint: str = "") -> dict:
+                    map_location: str | torch.device | None = None, format_hint: str = "",
+                    version_hint: str = "") -> dict:
   """Reads a parkoursafe checkpoint of format `fmt` / `version` holding the `required` keys, with
   ``torch.load(weights_only=True)``; raises CheckpointNotFoundError / CheckpointError naming the file.
-  `format_hint` is appended to the wrong-format message."""
+  `format_hint` is appended to the wrong-format message, `version_hint` to the wrong-version one."""
   path = Path(path)
   if not path.is_file():
     hint = ""
@@ -105,7 +106,7 @@ def read_checkpoint(path: str | os.PathLike, fmt: str, version: int, required: t
   if data.get("format_version") != version:
     raise CheckpointError(
       f"checkpoint {path} has format version {data.get('format_version')!r}, this code reads version {version}"
-    )
+      f"{version_hint}")
   missing = [k for k in required if k not in data]
   if missing:
     raise CheckpointError(f"checkpoint {path} is incomplete: missing keys {missing}")

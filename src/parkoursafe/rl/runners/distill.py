@@ -1,30 +1,33 @@
-"""DAgger distillation of the parkour teacher into the depth student (Extreme Parkour's phase 2).
+"""DAgger distillation of the parkour teacher into the depth student (Extreme Parkour's phase 2,
+rsl_rl/runners/on_policy_runner.py ``learn_vision``).
 
-The student drives the env (its actions are stepped, DAgger with beta = 0, as Extreme Parkour);
-at every step the frozen teacher labels the action from the privileged observations (ROA actor,
-history latent by default) and the env's waypoint yaw errors (proprio slots delta_yaw,
-delta_next_yaw) label the student's own yaw. Loss = MSE(actions) + yaw_weight * MSE(yaw),
-averaged over a chunk of ``gradient_length`` steps and back-propagated through the GRU over
-that chunk (truncated BPTT; the state is detached between chunks and zeroed for done worlds).
+The student (:class:`~parkoursafe.rl.models.student.StudentActor`) starts from the teacher's history
+encoder and backbone (``init_from_teacher``, EP's ``deepcopy(actor)``) and drives the env (its actions
+are stepped, DAgger with beta = 0, as EP); at every step the frozen teacher labels the action from the
+privileged observations (ROA actor, history latent by default) and the env's waypoint yaw errors
+(proprio slots delta_yaw, delta_next_yaw) label the student's own yaw. The loss is EP's: the mean L2
+norm of the action error plus ``yaw_weight`` times that of the yaw error (scored at the frames where
+the recurrent depth encoder stepped), over a chunk of ``gradient_length`` steps (0: the whole
+iteration, as EP), back-propagated through the GRU over that chunk; the recurrent state is detached
+between chunks and zeroed for done worlds.
 
-The depth encoder is a function of the frame, so it runs every step; only at steps whose frame is
-new (``env.depth_refreshed``) does it keep its graph, which bounds the autograd memory to the
-refreshes (10 Hz) while the forward values are exactly those of the runtime
+The recurrent depth encoder steps only on new frames (obs ``depth_fresh``): at the camera's refresh
+steps for every world, and between them for worlds just reset, on those rows alone, so the graph holds
+one encoder pass per frame delivered, and the values are exactly those of the runtime
 (:class:`~parkoursafe.rl.models.student.ParkourPolicy`).
 
 :class:`DistillRunner` follows PPOLagrangianRunner's conventions: ``learn(n, max_minutes)``,
 atomic checkpoints ``model_<k>.pt`` (format ``parkoursafe.depth_student``) with the optimizer, the
-GRU state, the env state and the RNG, so a resumed run equals an uninterrupted one bit for bit on
-CPU; TensorBoard scalars and a progress line; TorchScript exports of the student and of the depth
-encoder at the end.
+recurrent state, the env state and the RNG, so a resumed run equals an uninterrupted one bit for bit
+on CPU; TensorBoard scalars and a progress line; a TorchScript export of the student at the end.
 
 Under ``torchrun`` (see :mod:`parkoursafe.rl.runners.distributed`) every rank steps its own env (its own seed) on
 its own device; the student's parameters are broadcast from rank 0 at the start and after a resume, and
 the gradients of every truncated-BPTT chunk are averaged over ranks before clipping and the Adam step, so
 the ranks keep identical students. Only the rank with a ``log_dir`` (rank 0) writes TensorBoard,
 checkpoints and exports; the statistics it logs are means over all ranks. A distributed resume restores
-the student, optimizer and iteration on every rank; the env, GRU state and RNG streams of a checkpoint are
-rank 0's alone, so every rank restarts its worlds from its own seed instead (as the teacher's runner does).
+the student, optimizer and iteration on every rank; the env, recurrent state and RNG streams of a checkpoint
+are rank 0's alone, so every rank restarts its worlds from its own seed instead (as the teacher's runner does).
 """
 
 from __future__ import annotations
@@ -42,19 +45,29 @@ from parkoursafe.rl.runners import distributed
 from parkoursafe.rl.checkpoint import CheckpointError, atomic_save, capture_rng_state, file_sha256, restore_rng_state
 from parkoursafe.rl.runners.runner import LearnSummary, NonFiniteError, seed_everything
 from parkoursafe.rl.runners.stop import StopOnSignal
-from parkoursafe.rl.models.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor, StudentConfig,
-                                    distillation_loss, export_student, load_student_checkpoint)
+from parkoursafe.rl.models.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor,
+                                          StudentConfig, distillation_loss, export_student, load_student_checkpoint,
+                                          student_config_for_teacher)
 
 
 @dataclasses.dataclass(frozen=True)
 class DistillConfig:
   seed: int = bounded(0, 0, None)
-  num_steps_per_env: int = bounded(24, 1, None)  # env steps per iteration
-  gradient_length: int = bounded(0, 0, None)  # truncated-BPTT chunk (steps); 0: the whole iteration
-  learning_rate: float = bounded(5e-4, 0.0, None)
+  num_steps_per_env: int = bounded(120, 1, None)  # env steps per iteration (EP: 24 frames at update_interval 5)
+  gradient_length: int = bounded(0, 0, None)  # truncated-BPTT chunk (steps); 0: the whole iteration (EP)
+  learning_rate: float = bounded(1e-3, 0.0, None)  # EP's depth_encoder.learning_rate
   max_grad_norm: float = bounded(1.0, 0.0, None)  # 0: no clipping
   yaw_weight: float = bounded(1.0, 0.0, None)
   teacher_latent: str = choice("history", ("history", "priv"))  # the teacher's deployable latent by default
+  init_from_teacher: bool = True  # EP: the student's history encoder and backbone start as the teacher's
+  # DAgger's beta (the chance that a world steps the teacher's action rather than the student's, per step):
+  # 1 for the first `teacher_steps_iterations` (EP's num_pretrain_iter, 0 there), then down to 0 linearly
+  # over `beta_decay_iterations`. While beta is 1 only the depth encoder learns: the copied backbone waits
+  # for a latent it can read.
+  teacher_steps_iterations: int = bounded(0, 0, None)
+  beta_decay_iterations: int = bounded(0, 0, None)
+  latent_weight: float = bounded(0.0, 0.0, None)  # + w * mean ||depth latent - teacher's scan latent|| at new
+  #                                                 frames (EP's update_depth_encoder; 0: EP's default, off)
   save_interval: int = bounded(50, 1, None)
   print_progress: bool = True
   student: StudentConfig = dataclasses.field(default_factory=StudentConfig)
@@ -108,8 +121,19 @@ def _frozen_teacher(train_cfg: dict, obs, device, load_weights, source: str) -> 
   return actor
 
 
+def dagger_beta(iteration: int, teacher_iterations: int, decay_iterations: int) -> float:
+  """DAgger's beta at a 0-based iteration: 1 for the first `teacher_iterations`, then 1 - j / (decay + 1)
+  at the j-th iteration after them (j = 1 .. decay), then 0."""
+  if iteration < teacher_iterations:
+    return 1.0
+  j = iteration - teacher_iterations + 1
+  return max(0.0, 1.0 - j / (decay_iterations + 1))
+
+
 class DistillRunner:
-  """Online DAgger: see the module doc. `teacher(obs) -> (N, 12)` labels; env: ParkourEnv with depth on."""
+  """Online DAgger: see the module doc. `teacher`: the frozen teacher actor (ROAActor:
+  ``act_inference(obs, latent)`` gives the labels; its parts seed the student); env: ParkourEnv with
+  depth on."""
 
   run_config: dict | None = None  # the script's typed config, saved in each checkpoint (resume check)
 
@@ -126,20 +150,50 @@ class DistillRunner:
     if "depth" not in obs.keys():
       raise ValueError("the student needs the env's depth frames: set env.obs.use_depth: true")
     h, w = obs["depth"].shape[-2:]
-    s = cfg.student
+    # the parts copied from the teacher take the teacher's architecture
+    s = student_config_for_teacher(cfg.student, teacher) if cfg.init_from_teacher else cfg.student
     if (s.depth_height, s.depth_width) != (h, w) or s.proprio_dim != obs["proprio"].shape[-1]:
       raise ValueError(f"student config takes depth {(s.depth_height, s.depth_width)} and proprio {s.proprio_dim}, "
                        f"the env gives depth {(h, w)} and proprio {obs['proprio'].shape[-1]}")
+    if s.history_len * s.proprio_dim != obs["history"].shape[-1]:
+      raise ValueError(f"student config takes a history of {s.history_len} x {s.proprio_dim}, the env gives "
+                       f"{obs['history'].shape[-1]} values")
+    self.student_cfg = s
     self.actor = StudentActor(s).to(self.device)
+    if cfg.init_from_teacher:
+      self.actor.load_teacher_weights(teacher)
     # labels as the env executes them: the teacher's actions through the env's own clip
     self.label_clip = float(env.env_cfg.parkour.clip_actions)
     distributed.broadcast_module(self.actor)
     self.optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
-    self.hidden = self.actor.initial_hidden(env.num_envs, self.device)
+    self.hidden, self.latent_yaw = self.actor.initial_state(env.num_envs, self.device)
+    self._beta_gen = torch.Generator(device=self.device)  # its own stream: beta's draws move no other RNG
+    self._beta_gen.manual_seed(cfg.seed + 7919 * self.rank)
     self.current_learning_iteration = 0
     self.last_checkpoint: Path | None = None
     self.tot_steps = 0
     self._writer = None
+
+  def beta(self, iteration: int) -> float:
+    return dagger_beta(iteration, self.cfg.teacher_steps_iterations, self.cfg.beta_decay_iterations)
+
+  def _labels(self, obs) -> torch.Tensor:
+    with torch.no_grad():
+      return self.teacher.act_inference(obs, latent=self.cfg.teacher_latent)
+
+  def _encode(self, obs, fresh: torch.Tensor) -> None:
+    """The recurrent depth encoder's step where the frame is new: every world at a refresh, else only
+    the fresh rows (a world just reset), so the graph keeps one pass per delivered frame."""
+    actor = self.actor
+    if self.env.depth_refreshed:  # every world's frame is new
+      self.latent_yaw, self.hidden = actor.encode(obs["depth"], obs["proprio"], self.hidden)
+      return
+    idx = fresh.nonzero().squeeze(1)
+    if idx.numel() == 0:
+      return
+    new_ly, new_h = actor.encode(obs["depth"][idx], obs["proprio"][idx], self.hidden[idx])
+    self.latent_yaw = self.latent_yaw.index_copy(0, idx, new_ly)
+    self.hidden = self.hidden.index_copy(0, idx, new_h)
 
   # -- one iteration
   def _rollout_and_update(self) -> dict:
@@ -151,41 +205,65 @@ class DistillRunner:
     zero = torch.zeros((), device=self.device)
     sums = {"action": zero.clone(), "yaw": zero.clone()}
     ends = torch.zeros(4, device=self.device)  # episodes, waypoint fraction, success, fall
-    loss, in_chunk = zero.clone(), 0
+    sums["latent"] = zero.clone()
+    beta = self.beta(self.current_learning_iteration)
+    warm_up = self.current_learning_iteration < cfg.teacher_steps_iterations  # the encoder alone learns
+    frozen = [p for n, p in actor.named_parameters() if not n.startswith("depth_encoder.")] if warm_up else []
+    latent_dim = actor.latent_dim
+    action_loss, yaw_err, latent_err, yaw_rows, in_chunk = zero.clone(), zero.clone(), zero.clone(), zero.clone(), 0
     for t in range(steps):
-      with torch.no_grad():
-        teacher_actions = self.teacher(obs)
-      yaw_target = obs["proprio"][:, a:b]
-      with torch.set_grad_enabled(bool(env.depth_refreshed)):  # graph only through new frames
-        latent = actor.depth_encoder(obs["depth"])
-      actions, yaw, self.hidden = actor.step(obs["proprio"], latent, self.hidden)
-      total, la, ly = distillation_loss(actions, teacher_actions, yaw, yaw_target, cfg.yaw_weight,
-                                        label_clip=self.label_clip)
-      loss = loss + total
-      sums["action"] += la.detach()
-      sums["yaw"] += ly.detach()
+      teacher_actions = self._labels(obs)
+      fresh = obs["depth_fresh"]
+      self._encode(obs, fresh)
+      actions, yaw = actor.act(obs["proprio"], obs["history"], obs["goal_direction"], self.latent_yaw)
+      _, la, _ = distillation_loss(actions, teacher_actions, yaw, obs["proprio"][:, a:b], label_clip=self.label_clip)
+      yaw_norm = torch.linalg.vector_norm(yaw - obs["proprio"][:, a:b], dim=1)
+      action_loss = action_loss + la
+      yaw_err = yaw_err + (yaw_norm * fresh).sum()
+      yaw_rows = yaw_rows + fresh.sum()
+      if cfg.latent_weight > 0:
+        with torch.no_grad():
+          scan_latent = self.teacher.scan_encoder(obs[self.teacher.roles["scan"]])
+        latent_norm = torch.linalg.vector_norm(self.latent_yaw[:, :latent_dim] - scan_latent, dim=1)
+        latent_err = latent_err + (latent_norm * fresh).sum()
       in_chunk += 1
-      obs, _, dones, extras = env.step(actions.detach())
+      if beta >= 1.0:
+        stepped = teacher_actions
+      elif beta > 0.0:
+        teacher_rows = torch.rand(env.num_envs, 1, device=self.device, generator=self._beta_gen) < beta
+        stepped = torch.where(teacher_rows, teacher_actions, actions.detach())
+      else:
+        stepped = actions.detach()
+      obs, _, dones, extras = env.step(stepped)
       info = extras["episode_end"]
       d = info["done"].float()
       ends += torch.stack([d.sum(), (d * info["waypoint_fraction"]).sum(), (d * info["success"].float()).sum(),
                            (d * info["fell"].float()).sum()])
-      self.hidden = self.hidden * (1.0 - dones.float())[:, None]
+      keep = (1.0 - dones.float())[:, None]
+      self.hidden, self.latent_yaw = self.hidden * keep, self.latent_yaw * keep
       if in_chunk == chunk or t == steps - 1:
+        la_mean, ly_mean = action_loss / in_chunk, yaw_err / yaw_rows.clamp(min=1.0)
+        lz_mean = latent_err / yaw_rows.clamp(min=1.0)
         self.optimizer.zero_grad(set_to_none=True)
-        (loss / in_chunk).backward()
+        (la_mean + cfg.yaw_weight * ly_mean + cfg.latent_weight * lz_mean).backward()
+        for p in frozen:
+          p.grad = None  # Adam leaves a parameter without a gradient as it is
         distributed.average_gradients(actor.parameters())
         if cfg.max_grad_norm > 0:
           torch.nn.utils.clip_grad_norm_(actor.parameters(), cfg.max_grad_norm)
         self.optimizer.step()
-        self.hidden = self.hidden.detach()
-        loss, in_chunk = zero.clone(), 0
+        sums["action"] += la_mean.detach() * in_chunk
+        sums["yaw"] += ly_mean.detach() * in_chunk
+        sums["latent"] += lz_mean.detach() * in_chunk
+        self.hidden, self.latent_yaw = self.hidden.detach(), self.latent_yaw.detach()
+        action_loss, yaw_err, latent_err, yaw_rows, in_chunk = zero.clone(), zero.clone(), zero.clone(), zero.clone(), 0
     self.tot_steps += steps * env.num_envs * self.world_size
     if self.world_size > 1:  # log the means over all ranks' worlds
-      red = distributed.all_reduce_sum(torch.cat([torch.stack([sums["action"], sums["yaw"]]), ends]))
-      sums = {"action": red[0] / self.world_size, "yaw": red[1] / self.world_size}
-      ends = red[2:]
-    stats = {"loss/action": float(sums["action"] / steps), "loss/yaw": float(sums["yaw"] / steps)}
+      red = distributed.all_reduce_sum(torch.cat([torch.stack([sums["action"], sums["yaw"], sums["latent"]]), ends]))
+      sums = {"action": red[0] / self.world_size, "yaw": red[1] / self.world_size, "latent": red[2] / self.world_size}
+      ends = red[3:]
+    stats = {"loss/action": float(sums["action"] / steps), "loss/yaw": float(sums["yaw"] / steps),
+             "loss/latent": float(sums["latent"] / steps), "dagger/beta": beta}
     n_end = float(ends[0])
     if n_end > 0:
       stats.update({"episode/count": n_end, "episode/waypoint_fraction": float(ends[1]) / n_end,
@@ -263,16 +341,17 @@ class DistillRunner:
         self._writer.add_scalar(f"Distill/{k}", v, iteration)
     if self.cfg.print_progress and self.rank == 0:
       wf = stats.get("episode/waypoint_fraction", float("nan"))
-      print(f"[{iteration}/{total}] {stats['perf/steps_per_s']:,.0f} steps/s | action mse {stats['loss/action']:.4f} "
-            f"| yaw mse {stats['loss/yaw']:.4f} | waypoints {wf:.3f} | {time.monotonic() - t_start:.0f} s", flush=True)
+      print(f"[{iteration}/{total}] {stats['perf/steps_per_s']:,.0f} steps/s | action error {stats['loss/action']:.4f} "
+            f"| yaw error {stats['loss/yaw']:.4f} | waypoints {wf:.3f} | {time.monotonic() - t_start:.0f} s", flush=True)
 
   # -- checkpoints
   def checkpoint_dict(self) -> dict:
     return {
       "format": STUDENT_CHECKPOINT_FORMAT, "format_version": STUDENT_CHECKPOINT_VERSION,
       "iter": int(self.current_learning_iteration), "tot_steps": int(self.tot_steps),
-      "student_cfg": to_dict(self.cfg.student), "student_state_dict": self.actor.state_dict(),
+      "student_cfg": to_dict(self.student_cfg), "student_state_dict": self.actor.state_dict(),
       "optimizer_state_dict": self.optimizer.state_dict(), "hidden": self.hidden.detach().clone(),
+      "latent_yaw": self.latent_yaw.detach().clone(), "beta_rng_state": self._beta_gen.get_state(),
       "distill_cfg": to_dict(self.cfg), "teacher": dict(self.teacher_info), "num_envs": int(self.env.num_envs),
       "action_clip": self.label_clip,
       "env_state": self.env.state_dict(), "rng_state": capture_rng_state(),
@@ -286,13 +365,13 @@ class DistillRunner:
   def load(self, path) -> None:
     """Restores everything `save` wrote (exact resume); CheckpointError if it does not fit."""
     data = load_student_checkpoint(path, map_location=self.device)
-    for k in ("optimizer_state_dict", "hidden", "env_state", "rng_state", "iter"):
+    for k in ("optimizer_state_dict", "hidden", "latent_yaw", "env_state", "rng_state", "iter"):
       if k not in data:
         raise CheckpointError(f"checkpoint {path} is not resumable: missing '{k}'")
     if "action_clip" in data and float(data["action_clip"]) != self.label_clip:
       raise CheckpointError(f"checkpoint {path} trained under the action clip {data['action_clip']}, this env clips at "
                             f"{self.label_clip}")
-    if from_dict(StudentConfig, data["student_cfg"], str(path)) != self.cfg.student:
+    if from_dict(StudentConfig, data["student_cfg"], str(path)) != self.student_cfg:
       raise CheckpointError(f"checkpoint {path} was written with another student config: {data['student_cfg']}")
     if int(data["num_envs"]) != self.env.num_envs:
       raise CheckpointError(f"checkpoint {path} has {data['num_envs']} envs, this run {self.env.num_envs}")
@@ -304,6 +383,9 @@ class DistillRunner:
       seed_everything(self.cfg.seed + 1_000_003 * self.rank + self.current_learning_iteration)
     else:
       self.hidden = data["hidden"].to(self.device).clone()
+      self.latent_yaw = data["latent_yaw"].to(self.device).clone()
+      if "beta_rng_state" in data:
+        self._beta_gen.set_state(data["beta_rng_state"].cpu())
       self.env.load_state_dict(data["env_state"])
       restore_rng_state(data["rng_state"])
     self.tot_steps = int(data.get("tot_steps", 0))
