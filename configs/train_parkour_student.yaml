@@ -136,6 +136,8 @@ distill:                          # Extreme Parkour's learn_vision
     latent_dim: 32                # the depth latent in the scan latent's place; the selector's (EP: 32)
     gru_hidden: 512               # EP
     yaw_scale: 1.5                # EP
-    yaw_from_goal: true           # the yaw: the goal's direction + the head's correction (EP: from depth alone;
-                                  # on our open tracks that student turned away as soon as it drove)
+    yaw_source: goal_corrected    # the yaw: the goal's direction + the head's correction. EP's, from depth alone,
+                                  # has nothing to go by on our open tracks (they lack EP's pit edges); the goal's
+                                  # direction alone costs the teacher a fifth of its waypoints (39.6 % against
+                                  # 49.5 % fed it in place of the waypoint yaw, 192 episodes, seed 12345)
     activation: elu

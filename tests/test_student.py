@@ -240,13 +240,15 @@ def test_student_sees_neither_the_waypoints_nor_the_terrain_class():
   # with the class shown (hide_terrain_class false), the flags reach it; the waypoints still do not
   shown = small_student(hide_terrain_class=False)
   with torch.no_grad():
-    c = shown(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1], state[0])
-    d = shown(moved["depth"], moved["depth_fresh"].float(), moved["proprio"], moved["history"], moved["goal_direction"], state[1], state[0])
+    c = shown(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1],
+              state[0])
+    d = shown(moved["depth"], moved["depth_fresh"].float(), moved["proprio"], moved["history"], moved["goal_direction"],
+              state[1], state[0])
   assert not torch.equal(c[0], d[0])
-  # its yaw is its own prediction, written into the proprio its backbone reads; with yaw_from_goal, a
-  # correction to the goal's direction
+  # its yaw is its own prediction, written into the proprio its backbone reads; with yaw_source
+  # goal_corrected, a correction to the goal's direction; with goal, the goal's direction
   assert torch.allclose(a[1], actor.yaw_scale * a[3][:, -2:])
-  goal = small_student(yaw_from_goal=True)
+  goal = small_student(yaw_source="goal_corrected")
   with torch.no_grad():
     e = goal(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1],
              state[0])
@@ -254,6 +256,11 @@ def test_student_sees_neither_the_waypoints_nor_the_terrain_class():
                   state[1], state[0])
   assert torch.allclose(e[1], goal.yaw_scale * e[3][:, -2:] + obs["goal_direction"])
   assert torch.allclose(turned[1], e[1] + 0.3) and not torch.equal(turned[0], e[0])
+  exact = small_student(yaw_source="goal")
+  with torch.no_grad():
+    f = exact(obs["depth"], obs["depth_fresh"].float(), obs["proprio"], obs["history"], obs["goal_direction"], state[1],
+              state[0])
+  assert torch.equal(f[1], obs["goal_direction"].expand(-1, 2))
 
 
 def test_recurrent_depth_encoder_steps_on_new_frames_only():

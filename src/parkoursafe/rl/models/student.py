@@ -12,7 +12,7 @@ The student is Extreme Parkour's (rsl_rl/modules/depth_backbone.py, runners/on_p
   fed [proprio with the student's own yaw, depth latent, history latent (, velocity estimate)].
 
 What the student reads is deployable: depth, proprioception and its history, the commanded speed, and
-(``yaw_from_goal``) the goal's direction from the base, which the avoid policy reads too.
+(``yaw_source`` goal, goal_corrected) the goal's direction from the base, which the avoid policy reads too.
 The env's waypoint yaw errors (``delta_yaw``, ``delta_next_yaw``) are replaced by the student's own
 prediction in the proprio and zeroed in every history entry, and the two terrain-class flags (which
 tell a flat world from a parkour one) are held at "parkour" (``hide_terrain_class``): a robot knows
@@ -21,7 +21,7 @@ and a 128-unit head, against EP's 62 k x 128 linear layer), the history and terr
 student reads the env's class flags and its training env's heading-free history), the recurrent state
 zeroed at each reset (EP's runner never resets it), a reset world's frame used at once, and the
 student's own yaw used everywhere (EP's training takes the true yaw where ``delta_yaw >= 0.6``), and
-(``yaw_from_goal``) the yaw as a correction to the goal's direction: EP's tracks run between pit edges
+(``yaw_source``) the yaw as the goal's direction or a correction to it: EP's tracks run between pit edges
 that show the way, ours lie on open ground, where a student predicting its yaw from depth alone turned
 away from its track as soon as it stepped its own actions.
 
@@ -63,9 +63,10 @@ class StudentConfig:
   latent_dim: int = bounded(32, 1, 4096)  # the depth latent, in the teacher's scan latent's place (EP: 32)
   gru_hidden: int = bounded(512, 1, 8192)  # EP: 512
   yaw_scale: float = bounded(1.5, 0.0, None)  # EP: yaw = 1.5 * tanh(.)
-  # false: EP's yaw, from depth alone. true: the goal's direction (obs goal_direction, what the avoid policy
-  # knows of the goal) plus the head's 1.5 * tanh(.) correction, in both yaw slots
-  yaw_from_goal: bool = False
+  # the yaw the student writes into its proprio's heading slots: "depth" (EP: the head's 1.5 * tanh(.), from
+  # depth alone), "goal" (the goal's direction, obs goal_direction: what the avoid policy knows of the goal)
+  # or "goal_corrected" (that plus the head's correction)
+  yaw_source: str = choice("depth", ("depth", "goal", "goal_corrected"))
   history_len: int = bounded(10, 1, 1000)  # the teacher's history (steps)
   history_encoder: str = choice("conv", ("conv", "mlp"))  # the teacher's
   history_hidden_dims: tuple[int, ...] = (256, 128)
@@ -150,8 +151,8 @@ class StudentActor(nn.Module):
         raise ValueError(f"{name} {(a, b)} must be two adjacent proprio entries (proprio_dim {cfg.proprio_dim})")
     self.hide_terrain_class = bool(cfg.hide_terrain_class)
     self.latent_dim, self.yaw_scale = int(cfg.latent_dim), float(cfg.yaw_scale)
-    self.yaw_from_goal = bool(cfg.yaw_from_goal)
-    self.goal_gain = 1.0 if cfg.yaw_from_goal else 0.0
+    self.goal_gain = 0.0 if cfg.yaw_source == "depth" else 1.0
+    self.head_gain = 0.0 if cfg.yaw_source == "goal" else 1.0
     self.history_len = int(cfg.history_len)
     self.depth_encoder = RecurrentDepthEncoder(cfg)
     self.history_encoder = make_history_encoder(cfg.history_encoder, cfg.proprio_dim, cfg.history_len,
@@ -186,10 +187,10 @@ class StudentActor(nn.Module):
   def act(self, proprio: torch.Tensor, history: torch.Tensor, goal_direction: torch.Tensor, latent_yaw: torch.Tensor):
     """Actions from the held encoder output -> (actions, yaw). The yaw enters the proprio without its
     gradient (EP: ``obs_student[:, 6:8] = yaw.detach()``); the action loss trains the latent.
-    `goal_direction` (N, 1) is read with ``yaw_from_goal`` only."""
+    `goal_direction` (N, 1) is read with the goal yaw sources only."""
     a, b = self.yaw_slots
-    latent, yaw = latent_yaw[:, :self.latent_dim], self.yaw_scale * latent_yaw[:, self.latent_dim:]
-    yaw = yaw + self.goal_gain * goal_direction  # gain 0 without yaw_from_goal: an exported graph keeps the input
+    latent, head = latent_yaw[:, :self.latent_dim], self.yaw_scale * latent_yaw[:, self.latent_dim:]
+    yaw = self.head_gain * head + self.goal_gain * goal_direction  # a gain of 0 keeps the input in an exported graph
     blind = self.blind(proprio)
     own = torch.cat([blind[:, :a], yaw.detach(), blind[:, b:]], dim=1)
     parts = [own, latent, self.history_encoder(self.blind_history(history))]
