@@ -56,6 +56,8 @@ env:
     random_initial_episode_length: false
     min_base_z: -0.25             # base below the start surface by this: fell (EP: z < -0.25)
     success_bootstraps: true
+    waypoint_pass: true           # a waypoint the student missed by more than 0.2 m still counts once passed: else
+                                  # the teacher's labels turn it back to one it cannot see
     # clip_actions: left out, so the student takes its teacher's (train_parkour.py with_teacher_clip)
   curriculum:
     enabled: true
@@ -109,16 +111,17 @@ env:
 distill:                          # Extreme Parkour's learn_vision
   seed: 0
   num_steps_per_env: 120          # EP: 24 frames at the camera's 5-step interval per iteration
-  gradient_length: 60             # two updates per iteration, each through 12 frames (EP: one through all
-                                  # 24, at 192 worlds; with thousands of worlds, more updates per sample)
+  gradient_length: 24             # five updates per iteration, each through 5 frames (EP: one through all 24,
+                                  # at 192 worlds): at 64 worlds the action error fell faster (0.72 against 0.84
+                                  # at iteration 47)
   learning_rate: 1.0e-3           # EP's depth_encoder.learning_rate
   max_grad_norm: 1.0
   yaw_weight: 1.0
   teacher_latent: history         # the teacher as deployed (EP labels with the history latent)
   init_from_teacher: true         # EP: the student's actor starts as deepcopy(teacher's actor)
   teacher_steps_iterations: 15    # DAgger's beta: 1 for 15 iterations (the depth encoder alone learns; EP's
-  beta_decay_iterations: 60       # num_pretrain_iter, 0 there), then down to 0 over 60: a student stepping its own
-                                  # actions from the start (or after 10 iterations) fell in nearly every world
+  beta_decay_iterations: 100      # num_pretrain_iter, 0 there), then down to 0 over 100: a student stepping its
+                                  # own actions from the start (or after 10 iterations) fell in nearly every world
   latent_weight: 1.0              # EP's update_depth_encoder term (off in EP): the depth latent regresses to the
                                   # teacher's scan latent, which the copied backbone was trained to read
   save_interval: 50

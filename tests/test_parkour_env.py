@@ -592,3 +592,26 @@ def test_ep_heading_refresh_and_history_without_heading():
   hist = obs["history"].reshape(N, 10, NUM_PROPRIO)
   assert (hist[:, :, yaw.start:PROPRIO_SLICES["delta_next_yaw"].stop] == 0).all()
   assert (hist[:, -1, PROPRIO_SLICES["joint_pos"]] != 0).any()  # the rest of the history is kept
+
+
+def test_waypoint_pass_advances_past_a_missed_waypoint():
+  # a base 0.5 m beside the track (beyond reach_radius) that has passed waypoint 0 moves on to waypoint 1 with
+  # waypoint_pass, and keeps waypoint 0 as its target without it; the goal is never passed, only reached
+  import dataclasses
+
+  from parkoursafe.envs.parkour import ParkourEnv, ParkourEnvConfig, ParkourTaskConfig
+  from parkoursafe.terrain.config import TerrainBankConfig, TerrainConfig
+
+  terrain = TerrainBankConfig(kinds=("flat",), num_levels=1, num_variants=1, seed=0, terrain=TerrainConfig(max_boxes=2))
+  out = {}
+  for flag in (False, True):
+    env = ParkourEnv(ParkourEnvConfig(num_envs=2, terrain=terrain, parkour=ParkourTaskConfig(waypoint_pass=flag)),
+                     device="cpu")
+    env.reset()
+    wps = env.world_wps[0]
+    x = float((wps[0, 0] + wps[1, 0]) / 2)  # between waypoints 0 and 1, 0.5 m to the side
+    env.sim.qpos[:, 0], env.sim.qpos[:, 1] = x, 0.5
+    env.sim.forward()
+    env.step(torch.zeros(2, 12))
+    out[flag] = env.wp_idx.tolist()
+  assert out[False] == [0, 0] and out[True] == [1, 1]

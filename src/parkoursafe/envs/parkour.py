@@ -3,8 +3,8 @@
 Each world runs a track of W waypoints (the terrain bank's ``waypoints``, the last one is the
 goal) over a curriculum terrain (flat, hurdles, gaps, steps, tilted stones, obstacle tracks at
 climbable heights). A waypoint counts as reached once the base has spent more than
-``reach_delay_s`` within ``reach_radius`` (0.2 m) of it (Extreme Parkour's reach timer); then
-the next one becomes the target. Reaching the last waypoint is a success and ends the episode.
+``reach_delay_s`` within ``reach_radius`` (0.2 m) of it (Extreme Parkour's reach timer), or (with
+``parkour.waypoint_pass``) once the base has passed it; then the next one becomes the target. Reaching the last waypoint is a success and ends the episode.
 The heading is given as the yaw errors to the current and the next waypoint. Terrain difficulty
 follows a per-world curriculum (`parkoursafe.envs.curriculum`). Trunk mass and COM, friction and
 motor strength (Kp/Kd factors per joint) are randomised per world at every reset, and the robot
@@ -115,6 +115,10 @@ class ParkourTaskConfig:
   # normalization.clip_actions / action_scale = 1.2 / 0.25 = 4.8 (its legged_robot.py step). A clip of
   # 1.2 units (0.3 rad) lets a foot rise 5-6 cm at most: the teachers shipped before 2026-12-18 had it.
   clip_actions: float = bounded(4.8, 0.0, None)
+  # a waypoint (not the goal) also counts once the base has passed it: beyond the line through it across
+  # the path to the next one. A policy that cannot see the waypoints (the depth student) misses some by
+  # more than reach_radius; without this the target stays behind it, and so do the teacher's labels
+  waypoint_pass: bool = False
 
   def __post_init__(self):
     if self.speed_range[0] > self.speed_range[1]:
@@ -534,6 +538,9 @@ class ParkourEnv(NavigationEnv):
     inside = (self.target_dist < self.env_cfg.parkour.reach_radius) & (self.wp_idx < self.num_waypoints)
     self.reach_timer = self.reach_timer + inside.long()
     advance = self.reach_timer > self._reach_steps
+    if self.env_cfg.parkour.waypoint_pass:  # past it along the path (the goal's next is itself: never)
+      ahead = ((self.base_pos[:, :2] - self.target_xy) * (self.next_target_xy - self.target_xy)).sum(dim=1)
+      advance = advance | ((ahead > 0.0) & (self.wp_idx < self.num_waypoints - 1))
     self.wp_idx = self.wp_idx + advance.long()
     self.reach_timer = torch.where(advance, 0, self.reach_timer)
     self._update_targets()
