@@ -31,8 +31,7 @@ BEST = _checkpoints("default.yaml")
 def test_main_job_runs_the_best_system_and_says_which_inputs_are_privileged():
   """The default config: the clip-4.8 teacher, its 200-step LSTM ray selector on the theta of its own
   Depth2Ray sweep, the avoid policy on Depth2Ray's rays, the 1.2 m/s gate; its label names the privileged
-  parts, and the paper's deployable config is the same but for the student, its selector and the paper's
-  switching rule."""
+  parts, and the fully deployable config is the same but for the student and its depth-latent selector."""
   from parkoursafe.eval.config import load_eval_config
 
   best = load_eval_config(ROOT / "configs" / "eval" / "default.yaml")
@@ -47,7 +46,7 @@ def test_main_job_runs_the_best_system_and_says_which_inputs_are_privileged():
   _, theta, rec = load_predictor(ROOT / BEST["selector"] / "predictor.pt")
   assert (rec["model"], rec["history"], rec["input"]) == ("lstm", 50, "ray")
   paper = load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml")
-  assert paper.avoid_rays == "depth2ray" and paper.handover_max_speed is None and paper.selector_theta is None
+  assert paper.avoid_rays == "depth2ray" and paper.handover_max_speed == 1.2 and paper.selector_theta is None
   assert ParkourPolicy.load(ROOT / CKPT["parkour"]).is_student and "deployable" in paper.label
   assert paper.env == best.env and paper.checkpoints.avoid == best.checkpoints.avoid
 
@@ -78,15 +77,16 @@ def test_shipped_student_depth2ray_and_selector_load():
 
 
 def test_shipped_teacher_clips_as_it_trained():
-  # the clip-4.8 teacher trained under Extreme Parkour's clip, the student under the legacy 1.2-unit one
-  # (assets/policies/parkour_teacher_clip48_cpu/README.md); both take it from their config.yaml
+  # the clip-4.8 teacher trained under Extreme Parkour's clip, and so did the student distilled from it
+  # (assets/policies/*/README.md); the teacher takes it from its config.yaml, the student from its checkpoint
   obs = {"proprio": torch.zeros(2, 53), "scan": torch.zeros(2, 132), "priv": torch.zeros(2, 29),
          "history": torch.zeros(2, 530)}
   teacher = ParkourPolicy.load(ROOT / BEST["parkour"])
   assert teacher.clip_actions == 4.8 and not teacher.is_student
   out = teacher.act(obs)
   assert out.shape == (2, 12) and torch.isfinite(out).all() and out.abs().max() <= 4.8
-  assert ParkourPolicy.load(ROOT / CKPT["parkour"]).clip_actions == 1.2  # the shipped student: the legacy clip
+  student = ParkourPolicy.load(ROOT / CKPT["parkour"])
+  assert student.is_student and student.clip_actions == 4.8 and student.actor.cfg.yaw_source == "goal_corrected"
 
 
 def test_selector_labels_count_a_stall_as_the_evaluation_does():
@@ -175,3 +175,25 @@ def test_validation_theta_configs_act_on_the_best_row_of_their_sweep(config_name
   assert used["selector"]["sha256"]["predictor.pt"] == file_sha256(ROOT / cfg.checkpoints.selector / "predictor.pt")
   assert used["parkour"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.parkour)
   assert used["avoid"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.avoid)
+
+
+def test_deployable_selector_is_the_depth_latent_cell_of_the_shipped_student():
+  """paper_deployable.yaml's "ours": the LSTM n = 50 predictor on the depth student's 32-D latent, trained on
+  the 200-step target of data the shipped student collected, with the best theta of its own closed loop
+  (mixed_val, the 1.2 m/s gate)."""
+  import json
+
+  from parkoursafe.eval.closed_loop import best_row
+
+  folder = ROOT / CKPT["selector"]
+  _, theta, rec = load_predictor(folder / "predictor.pt")
+  assert (rec["model"], rec["history"], rec["input"], rec["feature_dim"]) == ("lstm", 50, "depth_latent", 32)
+  assert rec["metrics"]["samples"]["horizon"] == 200
+  loop = rec["metrics"]["closed_loop"]
+  assert theta == loop["theta"] == best_row(loop["rows"])["theta"]
+  assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == 1.2
+  meta = json.loads((folder / "dataset_metadata.json").read_text())
+  student = ROOT / CKPT["parkour"]
+  import hashlib
+
+  assert hashlib.sha256(student.read_bytes()).hexdigest() in json.dumps(meta), "collected with the shipped student"

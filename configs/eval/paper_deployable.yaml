@@ -1,15 +1,16 @@
-# The paper's deployable system: every policy reads only what the robot has (depth camera,
+# The fully deployable system: every policy reads only what the robot has (depth camera,
 # proprioception, the goal):
-#   parkour policy: the depth student (DAgger from the teacher; assets/policies/parkour_student/);
-#   selector ("ours"): the LSTM n = 50 predictor on the student's depth latent (assets/policies/selector/);
+#   parkour policy: the depth student (DAgger from the clip-4.8 teacher; assets/policies/parkour_student/);
+#   selector ("ours"): the LSTM n = 50 predictor on the student's depth latent, theta chosen in closed loop
+#     on the mixed_val validation tracks (assets/policies/selector/);
 #   avoid policy: on Depth2Ray's rays from the depth camera;
-#   the paper's hand-over rule (any speed) and the selector's trained theta.
-# The shipped student still stalls at the start of an episode, so the selector never hands over to it
-# and this system scores as avoid-only (results/archive/cpu_depth2ray/, results/archive/gpu_h100/):
+#   the hand-over gate of the default system: back to the parkour policy only below 1.2 m/s of base speed
+#   (what the robot's own state estimate gives), since the student, like its teacher, falls when handed a
+#   robot at the avoid policy's ~3 m/s.
 #   python scripts/evaluate.py --config configs/eval/paper_deployable.yaml
 base: default.yaml
 label: "depth student + LSTM depth-latent selector + avoid policy on Depth2Ray rays (all deployable)"
-handover_max_speed: null
+handover_max_speed: 1.2
 selector_theta: null
 avoid_rays: depth2ray
 checkpoints:
