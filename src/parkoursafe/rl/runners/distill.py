@@ -43,7 +43,7 @@ import torch
 from parkoursafe.config import bounded, choice, from_dict, to_dict
 from parkoursafe.rl.runners import distributed
 from parkoursafe.rl.checkpoint import CheckpointError, atomic_save, capture_rng_state, file_sha256, restore_rng_state
-from parkoursafe.rl.runners.runner import LearnSummary, NonFiniteError, seed_everything
+from parkoursafe.rl.runners.runner import LearnSummary, NonFiniteError, nonfinite_parameters, seed_everything
 from parkoursafe.rl.runners.stop import StopOnSignal
 from parkoursafe.rl.models.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor,
                                           StudentConfig, distillation_loss, export_student, load_student_checkpoint,
@@ -274,8 +274,7 @@ class DistillRunner:
     bad = [k for k, v in stats.items() if not math.isfinite(v)]
     if bad:
       raise NonFiniteError(iteration, f"non-finite distillation statistics {bad}")
-    finite = torch.stack([torch.isfinite(p).all() for p in self.actor.parameters()]).tolist()
-    names = [n for (n, _), ok in zip(self.actor.named_parameters(), finite) if not ok]
+    names = nonfinite_parameters(self.actor)
     if names:
       raise NonFiniteError(iteration, f"non-finite student parameters after the update: {names}")
 

@@ -17,12 +17,10 @@ import math
 import os
 import warnings
 
-import torch
-
 from parkoursafe.config import to_dict
-from parkoursafe.rl.checkpoint import CheckpointError, plain, read_checkpoint
+from parkoursafe.rl.checkpoint import CheckpointError, read_checkpoint
 from parkoursafe.rl.algorithms.roa import ROAPPO
-from parkoursafe.rl.runners.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, _fmt
+from parkoursafe.rl.runners.runner import NonFiniteError, PPOLagrangianRunner, SafeLogger, _fmt, nonfinite_parameters
 
 __all__ = ["ROARunner", "ROA_CHECKPOINT_FORMAT", "load_roa_checkpoint"]
 
@@ -68,22 +66,12 @@ class ROARunner(PPOLagrangianRunner):
     if bad:
       raise NonFiniteError(iteration, f"non-finite loss(es) {bad}: { {k: loss_dict[k] for k in bad} }")
     for name, module in (("actor", self.alg._raw_actor), ("critic", self.alg._raw_critic)):
-      params = dict(module.named_parameters())
-      finite = torch.stack([torch.isfinite(p).all() for p in params.values()]).tolist()
-      bad = [n for n, ok in zip(params, finite) if not ok]
+      bad = nonfinite_parameters(module)
       if bad:
         raise NonFiniteError(iteration, f"non-finite parameters in the {name} after the update: {bad}")
 
-  def _config_record(self) -> dict:
-    return {
-      "train_cfg": plain({k: v for k, v in self.cfg.items() if k != "multi_gpu"}),
-      "roa_cfg": to_dict(self.alg.roa_cfg),
-      "num_envs": int(self.env.num_envs),
-      "num_actions": int(self.env.num_actions),
-      "obs_shapes": {k: list(v.shape[2:]) for k, v in self.alg.storage.observations.items()},
-      "world_size": int(self.gpu_world_size),
-      "seed": self.seed,
-    }
+  def _algorithm_config_record(self) -> dict:
+    return {"roa_cfg": to_dict(self.alg.roa_cfg)}
 
   def checkpoint_dict(self, infos: dict | None = None) -> dict:
     data = super().checkpoint_dict(infos)

@@ -79,6 +79,15 @@ class NonFiniteError(FloatingPointError):
     super().__init__(f"iteration {iteration}: {message}")
 
 
+def nonfinite_parameters(module: torch.nn.Module) -> list[str]:
+  """Names of `module`'s parameters holding a NaN or inf (one host sync for all of them)."""
+  params = dict(module.named_parameters())
+  if not params:
+    return []
+  finite = torch.stack([torch.isfinite(p).all() for p in params.values()]).tolist()
+  return [n for n, ok in zip(params, finite) if not ok]
+
+
 @dataclasses.dataclass
 class LearnSummary:
   iterations_done: int  # in this call
@@ -298,11 +307,7 @@ class PPOLagrangianRunner(OnPolicyRunner):
       ("critic", self.alg.reward_critic),
       ("cost_critic", self.alg.cost_critic),
     ):
-      params = dict(module.named_parameters())
-      if not params:
-        continue
-      finite = torch.stack([torch.isfinite(p).all() for p in params.values()]).tolist()
-      bad = [n for n, ok in zip(params, finite) if not ok]
+      bad = nonfinite_parameters(module)
       if bad:
         raise NonFiniteError(iteration, f"non-finite parameters in the {name} after the update: {bad}")
     if not math.isfinite(self.alg.lagrangian.value):
@@ -446,10 +451,14 @@ class PPOLagrangianRunner(OnPolicyRunner):
 
   # -- checkpoints ----------------------------------------------------------------------------------
 
+  def _algorithm_config_record(self) -> dict:
+    """The algorithm's own settings in the config record (a subclass's algorithm names its own)."""
+    return {"safety_cfg": to_dict(self.alg.safety_cfg)}
+
   def _config_record(self) -> dict:
     return {
       "train_cfg": plain({k: v for k, v in self.cfg.items() if k != "multi_gpu"}),
-      "safety_cfg": to_dict(self.alg.safety_cfg),
+      **self._algorithm_config_record(),
       "num_envs": int(self.env.num_envs),
       "num_actions": int(self.env.num_actions),
       "obs_shapes": {k: list(v.shape[2:]) for k, v in self.alg.storage.observations.items()},
