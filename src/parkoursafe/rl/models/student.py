@@ -184,6 +184,19 @@ class StudentActor(nn.Module):
     """The recurrent depth encoder's step on new frames -> (latent_yaw, hidden)."""
     return self.depth_encoder(depth, self.blind(proprio), hidden)
 
+  def encode_fresh(self, depth: torch.Tensor, fresh: torch.Tensor, proprio: torch.Tensor, latent_yaw: torch.Tensor,
+                   hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The encoder's step on the rows where `fresh` (N,) is True alone, the others held -> (latent_yaw,
+    hidden): the batched forward's values with one encoder pass per new frame (fewer passes, and a
+    smaller graph in training). Out of place."""
+    idx = fresh.nonzero().squeeze(1)
+    if idx.numel() == 0:
+      return latent_yaw, hidden
+    if idx.numel() == fresh.numel():
+      return self.encode(depth, proprio, hidden)
+    new_ly, new_h = self.encode(depth[idx], proprio[idx], hidden[idx])
+    return latent_yaw.index_copy(0, idx, new_ly), hidden.index_copy(0, idx, new_h)
+
   def act(self, proprio: torch.Tensor, history: torch.Tensor, goal_direction: torch.Tensor, latent_yaw: torch.Tensor):
     """Actions from the held encoder output -> (actions, yaw). The yaw enters the proprio without its
     gradient (EP: ``obs_student[:, 6:8] = yaw.detach()``); the action loss trains the latent.
@@ -497,7 +510,8 @@ class ParkourPolicy:
         self._hidden, self._latent_yaw = self.actor.initial_state(proprio.shape[0], proprio.device)
       fresh = obs["depth_fresh"]
       if isinstance(self.actor, StudentActor) and proprio.device.type == "cpu":  # the encoder on new frames only
-        self._encode_fresh(obs["depth"], fresh, proprio)
+        self._latent_yaw, self._hidden = self.actor.encode_fresh(obs["depth"], fresh, proprio, self._latent_yaw,
+                                                                 self._hidden)
         actions, self.last_yaw = self.actor.act(proprio, obs["history"], obs["goal_direction"], self._latent_yaw)
       else:  # one batched step, no host sync (and the exported file's interface)
         actions, self.last_yaw, self._hidden, self._latent_yaw = self.actor(
@@ -509,18 +523,6 @@ class ParkourPolicy:
       return actions
     # +-inf would clamp to +-c silently: as NaN (which survives the clamp) the env's finiteness check refuses it
     return torch.clamp(actions.masked_fill(torch.isinf(actions), float("nan")), -c, c)
-
-  def _encode_fresh(self, depth: torch.Tensor, fresh: torch.Tensor, proprio: torch.Tensor) -> None:
-    """The recurrent encoder's step on the rows whose frame is new (the values of the batched step's)."""
-    idx = fresh.nonzero().squeeze(1)
-    if idx.numel() == 0:
-      return
-    if idx.numel() == fresh.numel():
-      self._latent_yaw, self._hidden = self.actor.encode(depth, proprio, self._hidden)
-      return
-    new_ly, new_h = self.actor.encode(depth[idx], proprio[idx], self._hidden[idx])
-    self._latent_yaw = self._latent_yaw.index_copy(0, idx, new_ly)
-    self._hidden = self._hidden.index_copy(0, idx, new_h)
 
   @torch.no_grad()
   def check_fits(self, obs: TensorDict, num_actions: int, path="") -> None:

@@ -182,18 +182,13 @@ class DistillRunner:
       return self.teacher.act_inference(obs, latent=self.cfg.teacher_latent)
 
   def _encode(self, obs, fresh: torch.Tensor) -> None:
-    """The recurrent depth encoder's step where the frame is new: every world at a refresh, else only
-    the fresh rows (a world just reset), so the graph keeps one pass per delivered frame."""
-    actor = self.actor
-    if self.env.depth_refreshed:  # every world's frame is new
-      self.latent_yaw, self.hidden = actor.encode(obs["depth"], obs["proprio"], self.hidden)
-      return
-    idx = fresh.nonzero().squeeze(1)
-    if idx.numel() == 0:
-      return
-    new_ly, new_h = actor.encode(obs["depth"][idx], obs["proprio"][idx], self.hidden[idx])
-    self.latent_yaw = self.latent_yaw.index_copy(0, idx, new_ly)
-    self.hidden = self.hidden.index_copy(0, idx, new_h)
+    """The recurrent depth encoder's step where the frame is new: every world at a refresh (no mask to
+    read), else only the fresh rows (a world just reset), so the graph keeps one pass per delivered frame."""
+    if self.env.depth_refreshed:
+      self.latent_yaw, self.hidden = self.actor.encode(obs["depth"], obs["proprio"], self.hidden)
+    else:
+      self.latent_yaw, self.hidden = self.actor.encode_fresh(obs["depth"], fresh, obs["proprio"], self.latent_yaw,
+                                                             self.hidden)
 
   # -- one iteration
   def _rollout_and_update(self) -> dict:
