@@ -286,5 +286,9 @@ def test_matplotlib_plots_have_axes(tmp_path):
 
   img = np.asarray(Image.open(q).convert("RGB"))
   assert img.shape[1] > 600 and (img < 80).all(axis=-1).any() and (img == (70, 130, 200)).all(axis=-1).any()
+  # an interval that does not hold its mean (a percentile bootstrap can give one) still draws
+  r = bar_chart_ci([("mixed: completion time (s)", [("Ours", 4.5, 4.6, 4.7)])], tmp_path / "off.png",
+                   backend="matplotlib")
+  assert r.is_file()
   c = plot_curves({"Train/mean_reward": (np.arange(5), np.arange(5.0))}, tmp_path / "curve.png", backend="matplotlib")
   assert c.is_file() and (tmp_path / "curve.csv").read_text().startswith("tag,iteration,value")

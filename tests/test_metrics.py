@@ -23,6 +23,15 @@ def test_wilson_interval_by_hand():
     wilson_interval(6, 5)
 
 
+def test_wilson_interval_holds_its_rate_at_every_count():
+  # 48 of 48 once gave high = 0.9999999999999999 < rate: the plot's error bar (high - rate) went negative
+  for n in range(1, 301):
+    for s in range(n + 1):
+      rate, lo, hi = wilson_interval(s, n)
+      assert 0.0 <= lo <= rate <= hi <= 1.0, (s, n, lo, rate, hi)
+  assert wilson_interval(48, 48)[2] == 1.0 and wilson_interval(0, 48)[1] == 0.0
+
+
 def test_bootstrap_mean_ci():
   x = np.array([1.0, 2.0, 3.0, 4.0])
   m, lo, hi = bootstrap_mean_ci(x, num_resamples=4000, seed=1)

@@ -17,7 +17,9 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
   denom = 1.0 + z * z / n
   centre = (p + z * z / (2 * n)) / denom
   half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-  return p, max(0.0, centre - half), min(1.0, centre + half)
+  # the rate itself lies inside the interval in exact arithmetic; rounding can put a bound past it (48 of 48:
+  # high = 0.9999999999999999), which error bars drawn as rate - low and high - rate turn negative
+  return p, min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
 
 
 def bootstrap_mean_ci(values, num_resamples: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:

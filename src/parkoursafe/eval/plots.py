@@ -195,7 +195,8 @@ def _bar_chart_matplotlib(plt, panels, path: Path) -> Path:
     hi = np.array([b[3] for b in bars], dtype=float)
     y = np.arange(len(bars))[::-1]
     ok = np.isfinite(m)
-    err = np.vstack([np.where(np.isfinite(lo), m - lo, 0.0), np.where(np.isfinite(hi), hi - m, 0.0)])
+    # a percentile-bootstrap interval need not contain the mean: matplotlib refuses negative error bars
+    err = np.vstack([np.where(np.isfinite(lo), m - lo, 0.0), np.where(np.isfinite(hi), hi - m, 0.0)]).clip(min=0.0)
     ax.barh(y[ok], m[ok], xerr=err[:, ok], color="#4682c8", ecolor="black", capsize=3, height=0.6)
     finite = [v for v in np.r_[m, lo, hi] if np.isfinite(v)]
     top = 100.0 if title.endswith("(%)") else (max(finite) * 1.15 if finite and max(finite) > 0 else 1.0)
