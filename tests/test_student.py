@@ -411,6 +411,16 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   assert slim.stat().st_size < (run_dir / "model_3.pt").stat().st_size / 2
   assert torch.allclose(ParkourPolicy.load(slim).act(x), ParkourPolicy.load(run_dir).act(x))  # both fresh: same first step
   assert ParkourPolicy.load(slim).clip_actions == teacher_clip
+  # ... and its float16 copy: half the file, float32 parameters, actions within the weights' rounding
+  half = save_deployable_student(run_dir / "model_3.pt", tmp_path / "ship16" / "student.pt", dtype="float16")
+  assert torch.load(half, weights_only=True)["stored_dtype"] == "float16"
+  assert half.stat().st_size < 0.6 * slim.stat().st_size
+  p16 = ParkourPolicy.load(half)
+  assert all(t.dtype == torch.float32 for t in p16.actor.state_dict().values() if t.is_floating_point())
+  a32, a16 = ParkourPolicy.load(slim).act(x), p16.act(x)
+  assert not torch.equal(a32, a16) and torch.allclose(a32, a16, atol=2e-2)
+  with pytest.raises(ValueError, match="dtype"):
+    save_deployable_student(run_dir / "model_3.pt", tmp_path / "bad.pt", dtype="bfloat8")
   # a student config that sets another clip than its teacher's fails, naming the key and the file
   other = yaml.safe_load((configs / "student.yaml").read_text())
   other["env"]["parkour"]["clip_actions"] = 1.2

@@ -295,21 +295,35 @@ def load_student_checkpoint(path: str | os.PathLike, map_location=None) -> dict:
 
 
 DEPLOY_KEYS = ("format", "format_version", "iter", "tot_steps", "student_cfg", "student_state_dict", "distill_cfg", "teacher",
-               "action_clip")
+               "action_clip", "stored_dtype")
+STORED_DTYPES = ("float32", "float16")
 
 
-def save_deployable_student(src: str | os.PathLike, dst: str | os.PathLike) -> Path:
+def save_deployable_student(src: str | os.PathLike, dst: str | os.PathLike, dtype: str = "float32") -> Path:
   """Writes the part of a student checkpoint a policy needs (weights and config, no optimizer, env or
-  RNG state: a third of the size) atomically to `dst`; it loads like the full checkpoint."""
+  RNG state: a third of the size) atomically to `dst`; it loads like the full checkpoint. dtype "float16"
+  stores the weights at half precision (half the file again; `student_from_checkpoint` loads them back into
+  float32 parameters, so the policy still computes in float32 and only the weights are rounded) and
+  records it as "stored_dtype"."""
   from parkoursafe.rl.checkpoint import atomic_save
 
+  if dtype not in STORED_DTYPES:
+    raise ValueError(f"dtype must be one of {STORED_DTYPES}, got {dtype!r}")
   data = load_student_checkpoint(src, map_location="cpu")
-  return atomic_save({k: data[k] for k in DEPLOY_KEYS if k in data}, dst)
+  out = {k: data[k] for k in DEPLOY_KEYS if k in data}
+  if dtype != "float32":
+    half = getattr(torch, dtype)
+    out["student_state_dict"] = {k: v.to(half) if v.is_floating_point() else v
+                                 for k, v in data["student_state_dict"].items()}
+    out["stored_dtype"] = dtype
+  return atomic_save(out, dst)
 
 
 def student_from_checkpoint(data: dict, device=None) -> StudentActor:
+  """The StudentActor of a checkpoint's dict, in float32 whatever dtype its weights are stored in."""
   actor = StudentActor(from_dict(StudentConfig, data["student_cfg"], "<student checkpoint>"))
-  actor.load_state_dict(data["student_state_dict"])
+  state = {k: v.float() if v.is_floating_point() else v for k, v in data["student_state_dict"].items()}
+  actor.load_state_dict(state)
   return actor.to(device).eval()
 
 
