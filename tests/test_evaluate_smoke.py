@@ -177,6 +177,33 @@ def test_avoid_on_depth2ray_rays(tmp_path):
                         "--handover-max-speed", "-1"])
 
 
+def test_a_ray_selector_on_depth2ray_rays(tmp_path):
+  """--selector-rays depth2ray: a predictor trained on the privileged ray fan switches on Depth2Ray's rays
+  from the depth camera instead, and the record and the tables call its input the deployable depth_image,
+  trained on the ray fan; without the flag it reads the fan."""
+  ray_selector = ROOT / "assets" / "policies" / "selector_teacher_clip48" / "lstm_n50_ray_h200_closed_loop"
+  cfg = testlib.eval_config_dict()
+  cfg["checkpoints"].update(parkour=str(teacher_export(tmp_path / "teacher.pt")), avoid=str(AVOID),
+                            selector=str(ray_selector))
+  cfg["env"]["task"].update(episode_length_s=0.6, stall_terminate_s=0.3)
+  path = tmp_path / "eval.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  records = {}
+  for rays in ("privileged", "depth2ray"):
+    out = tmp_path / rays
+    load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "2", "--out", str(out), "--no-videos",
+                        "--suite", "paper_tracks", "--methods", "selector", "--selector-rays", rays])
+    rec = json.loads((out / "evaluation.json").read_text())
+    assert rec["config"]["selector_rays"] == rays
+    records[rays] = (rec["suites"]["paper_tracks"]["checkpoints"]["selector"], (out / "table1.md").read_text())
+  fan, d2r = records["privileged"][0], records["depth2ray"][0]
+  assert fan["input"] == "ray" and "trained_input" not in fan
+  assert d2r["input"] == "depth_image" and d2r["trained_input"] == "ray" and d2r["sha256"] == fan["sha256"]
+  assert "- selector (ray): **privileged**, the privileged 2-D ray fan" in records["privileged"][1]
+  assert ("- selector (depth_image): deployable, depth frames through Depth2Ray (trained on its ray input: "
+          "the privileged 2-D ray fan)") in records["depth2ray"][1]
+
+
 def test_an_episode_count_off_whole_worlds_keeps_the_first_in_schedule_order(tmp_path):
   """5 episodes on at most 2 worlds: each world runs 3, and the first 5 in schedule order (episode
   e = slot * 2 + world) are kept, whichever world finishes first; the tables and the record say 5."""

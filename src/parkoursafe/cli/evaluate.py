@@ -46,6 +46,9 @@ def parse_args(argv=None):
   ap.add_argument("--no-videos", action="store_true", help="skip the rollout videos")
   ap.add_argument("--avoid-rays", choices=AVOID_RAY_SOURCES, default=None,
                   help="the avoid policy's rays: the privileged fan or Depth2Ray's from depth (default: the config's)")
+  ap.add_argument("--selector-rays", choices=AVOID_RAY_SOURCES, default=None,
+                  help="the rays a ray-trained selector reads: the privileged fan or Depth2Ray's from depth "
+                       "(default: the config's)")
   ap.add_argument("--handover-max-speed", type=finite_float, default=None,
                   help="m/s: hand a world from avoid back to parkour only at or below this base speed "
                        "(default: the config's handover_max_speed; none: the paper's ungated switch)")
@@ -107,6 +110,8 @@ def main(argv=None) -> dict:
     cfg = dataclasses.replace(cfg, videos=dataclasses.replace(cfg.videos, enabled=False))
   if args.avoid_rays:
     cfg = dataclasses.replace(cfg, avoid_rays=args.avoid_rays)
+  if args.selector_rays:
+    cfg = dataclasses.replace(cfg, selector_rays=args.selector_rays)
   if args.handover_max_speed is not None:
     cfg = dataclasses.replace(cfg, handover_max_speed=args.handover_max_speed)
     validate(cfg, "--handover-max-speed")

@@ -63,7 +63,7 @@ def closed_loop_theta(cfg: ClosedLoopThetaConfig, predictor: Path, thetas: list[
   rows = []
   for theta in thetas:
     method = build_method("selector", worlds.policies, ecfg.checkpoints, worlds.env, ecfg.handover_max_speed, theta,
-                          ecfg.handover_blend_steps)
+                          ecfg.handover_blend_steps, ecfg.selector_rays)
     ep = run_method(worlds.env, method, worlds.quota, worlds.max_steps, episodes=worlds.episodes)
     s = summarize(ep)
     rows.append({"theta": float(theta), "episodes": s["episodes"], "successes": s["successes"],

@@ -98,6 +98,10 @@ class EvalConfig:
   # the rays the avoid policy acts on (avoid-only, the selectors, oracle, reach-avoid): the privileged
   # ray fan, or Depth2Ray's from the depth camera (the paper's deployment; checkpoints.depth2ray)
   avoid_rays: str = choice("privileged", AVOID_RAY_SOURCES)
+  # the rays a selector trained on the ray input (the privileged fan) reads when it switches: that fan, or
+  # Depth2Ray's from the depth camera in the same encoding -- which makes it a deployable depth_image
+  # selector, trained on privileged rays as the avoid policy is (checkpoints.depth2ray)
+  selector_rays: str = choice("privileged", AVOID_RAY_SOURCES)
   # m/s: the switching methods hand a world from avoid back to parkour only at or below this planar base
   # speed (selector.runtime.HandoverGate); null: no gate, the paper's rule
   handover_max_speed: float | None = bounded(None, 0.0, None)

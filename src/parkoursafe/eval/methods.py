@@ -158,12 +158,14 @@ def handover_gate(env, max_speed: float | None):
 
 def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env,
                  handover_max_speed: float | None = None, selector_theta: float | None = None,
-                 blend_steps: int = 0) -> NavigationMethod:
+                 blend_steps: int = 0, selector_rays: str = "privileged") -> NavigationMethod:
   """A method by name: parkour_only, avoid_only, selector (Table I "ours"), oracle (or oracle/<d>m: it sees
   only d m ahead), reach_avoid, or a Table II cell ``selector/<model>_n<n>_<input>``. Raises
   MethodUnavailable. `handover_max_speed` (m/s) gates every switching method's avoid -> parkour hand-over
   (`HandoverGate`); `selector_theta` replaces the trained theta of "selector" (the grid cells keep theirs);
-  `blend_steps` blends the actions after a switch (`SwitchingRuntime`)."""
+  `blend_steps` blends the actions after a switch (`SwitchingRuntime`); `selector_rays` "depth2ray" feeds a
+  predictor trained on the privileged ray fan Depth2Ray's rays instead (its record then reads input
+  depth_image, trained_input ray)."""
   n, dev = env.num_envs, env.device
   if name == "parkour_only":
     return ParkourOnly(policies.get("parkour"), n, dev)
@@ -192,12 +194,18 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   from parkoursafe.selector.train import load_predictor
 
   predictor, theta, record = load_predictor(path / "predictor.pt" if path.is_dir() else path, device=env.device)
-  kind = record["input"]
+  trained = kind = record["input"]
   if kind == "depth_latent" and not getattr(parkour, "is_student", False):
     raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
+  if selector_rays not in AVOID_RAY_SOURCES:
+    raise ValueError(f"selector_rays must be one of {AVOID_RAY_SOURCES}, got {selector_rays!r}")
+  if kind == "ray" and selector_rays == "depth2ray":
+    kind = "depth_image"  # the same 11 log-encoded rays, predicted from depth
   depth2ray = policies.get("depth2ray") if kind == "depth_image" else None
   features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera=env.depth_camera)
   record = {"path": str(path), **_file_record(path), "theta": theta, "input": kind}
+  if trained != kind:
+    record["trained_input"] = trained
   if name == "selector" and selector_theta is not None:
     if not math.isfinite(selector_theta):
       raise ValueError(f"selector_theta must be finite, got {selector_theta}")

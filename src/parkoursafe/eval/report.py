@@ -149,7 +149,10 @@ def inputs_legend(results: list[SuiteResult]) -> list[str]:
       seen.setdefault(c, v)
     for name, rec in r.checkpoints.items():
       if (name == "selector" or name.startswith("selector/")) and rec.get("input") in SELECTOR_INPUTS:
-        seen.setdefault(f"selector ({rec['input']})", SELECTOR_INPUTS[rec["input"]])
+        d, what = SELECTOR_INPUTS[rec["input"]]
+        if rec.get("trained_input", rec["input"]) != rec["input"]:
+          what += f" (trained on its {rec['trained_input']} input: {SELECTOR_INPUTS[rec['trained_input']][1]})"
+        seen.setdefault(f"selector ({rec['input']})", (d, what))
   if not seen:
     return []
   lines = ["Inputs (deployable: the robot has them; privileged: read from the simulator):"]
