@@ -266,6 +266,18 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   assert [row["theta"] for row in r3["closed_loop"]["rows"]] == sorted({r3["theta_offline"],
                                                                           r3["val_prediction_quantiles"][50]})
   assert load_predictor(run / "cells" / "mlp_n2_ray" / "predictor.pt")[1] == r3["theta"]
+  # ... with the student that drove the collection, not the eval config's parkour policy (the teacher)
+  driver = meta["policies"]["parkour_policy"]
+  assert r3["closed_loop"]["checkpoints"]["parkour"]["path"] == driver["path"]
+  assert r3["closed_loop"]["checkpoints"]["parkour"]["sha256"] == driver["sha256"]
+  from parkoursafe.cli.train_selector import collected_parkour_policy
+
+  assert collected_parkour_policy({"policies": {"parkour_policy": driver}}) == driver["path"]
+  assert collected_parkour_policy({"policies": None}) is None
+  with pytest.raises(ValueError, match="collect again"):
+    collected_parkour_policy({"policies": {"parkour_policy": {**driver, "sha256": "0" * 64}}})
+  with pytest.raises(FileNotFoundError, match="missing"):
+    collected_parkour_policy({"policies": {"parkour_policy": {"path": str(tmp_path / "gone.pt")}}})
   assert "## mlp_n2_ray: theta in closed loop (mixed_val, 2 episodes" in (run / "results.md").read_text()
   # a cell stopped after one epoch and resumed to two equals a straight two-epoch cell, bit for bit (CPU)
   from parkoursafe.config import load

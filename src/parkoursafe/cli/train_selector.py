@@ -70,6 +70,24 @@ def apply_overrides(cfg: TrainSelectorConfig, args) -> TrainSelectorConfig:
   return dataclasses.replace(cfg, collect=c)
 
 
+def collected_parkour_policy(meta: dict) -> str | None:
+  """The parkour policy that drove the dataset's rollouts (its metadata), for the closed loop: the predictor
+  forecasts that policy's rewards. Raises ValueError when the file has changed since the collection."""
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  rec = (meta.get("policies") or {}).get("parkour_policy") or {}
+  path = rec.get("path")
+  if not path:
+    return None  # a dataset from before the metadata named it: the eval config's parkour policy
+  if not Path(path).is_file():
+    raise FileNotFoundError(f"the dataset was collected with the parkour policy {path}, which is missing: the closed "
+                            "loop must run the policy whose rewards the predictor learnt")
+  if rec.get("sha256") and file_sha256(path) != rec["sha256"]:
+    raise ValueError(f"the dataset was collected with {path} of sha256 {rec['sha256'][:12]}..., the file now has "
+                     f"{file_sha256(path)[:12]}...: collect again (--collect) or restore that file")
+  return str(path)
+
+
 def torch_device(device: str) -> str:
   import torch
 
@@ -135,6 +153,7 @@ def run(args) -> dict:
           "val_episodes": data.meta["counts"]["val_episodes"], "horizon": cfg.samples.horizon,
           "policies": data.meta.get("policies")}
   results = []
+  driver = collected_parkour_policy(meta) if cfg.closed_loop.enabled else None
   stop = StopOnSignal().__enter__()  # Ctrl-C / SIGTERM: the cell in training stops after its epoch
   try:
     for i, cell in enumerate(cells):
@@ -146,7 +165,7 @@ def run(args) -> dict:
       if cfg.closed_loop.enabled and rank == 0 and not (deadline is not None and time.monotonic() > deadline) \
           and stop.requested is None:
         result = apply_closed_loop_theta(cfg.closed_loop, result, run_dir / "cells" / cell.name, device,
-                                         log=lambda s: say(s, flush=True))
+                                         log=lambda s: say(s, flush=True), parkour_policy=driver)
       results.append(result)
       if rank == 0:
         write_results(all_results(run_dir), run_dir, meta)  # the table covers every cell of the run folder

@@ -52,12 +52,17 @@ def best_row(rows: list[dict]) -> dict:
 
 
 def closed_loop_theta(cfg: ClosedLoopThetaConfig, predictor: Path, thetas: list[float], device: str,
-                      log=print) -> dict:
+                      log=print, parkour_policy: str | None = None) -> dict:
   """Runs "ours" with the predictor file `predictor` at every theta on cfg.suite (cfg.episodes episodes,
-  the same ones for each theta) with the policies, env and gate of cfg.eval_config. Returns
-  {"theta", "rows" (one summary per theta), "suite", "episodes", "eval_config"}."""
+  the same ones for each theta) with the policies, env and gate of cfg.eval_config; `parkour_policy` (the
+  one whose rollouts the predictor learnt, when given) replaces the config's parkour checkpoint, since the
+  predictor forecasts that policy's rewards. Returns {"theta", "rows" (one summary per theta), "suite",
+  "episodes", "eval_config", "checkpoints"}."""
   ecfg = load_eval_config(cfg.eval_config)
-  ecfg = dataclasses.replace(ecfg, checkpoints=dataclasses.replace(ecfg.checkpoints, selector=str(predictor)))
+  ckpts = dataclasses.replace(ecfg.checkpoints, selector=str(predictor))
+  if parkour_policy:
+    ckpts = dataclasses.replace(ckpts, parkour=str(parkour_policy))
+  ecfg = dataclasses.replace(ecfg, checkpoints=ckpts)
   suite = load_suite(cfg.suite)
   worlds = suite_worlds(ecfg, suite, cfg.episodes, device)
   rows = []
@@ -78,14 +83,16 @@ def closed_loop_theta(cfg: ClosedLoopThetaConfig, predictor: Path, thetas: list[
           "handover_max_speed": ecfg.handover_max_speed, "checkpoints": dict(worlds.policies.records)}
 
 
-def apply_closed_loop_theta(cfg: ClosedLoopThetaConfig, result: dict, cell_dir: Path, device: str, log=print) -> dict:
-  """After a cell is trained: chooses theta in closed loop and writes it into the cell's predictor.pt
-  and result.json ("theta"; the offline one stays as "theta_offline", the sweep as "closed_loop").
-  A cell that already has its closed-loop theta is left as it is. Returns the updated result."""
+def apply_closed_loop_theta(cfg: ClosedLoopThetaConfig, result: dict, cell_dir: Path, device: str, log=print,
+                            parkour_policy: str | None = None) -> dict:
+  """After a cell is trained: chooses theta in closed loop (with `parkour_policy`, the policy that drove
+  the collection, as the parkour policy) and writes it into the cell's predictor.pt and result.json
+  ("theta"; the offline one stays as "theta_offline", the sweep as "closed_loop"). A cell that already
+  has its closed-loop theta is left as it is. Returns the updated result."""
   if result.get("status") != "done" or "closed_loop" in result:
     return result
   path = cell_dir / "predictor.pt"
-  sweep = closed_loop_theta(cfg, path, candidate_thetas(cfg, result), device, log=log)
+  sweep = closed_loop_theta(cfg, path, candidate_thetas(cfg, result), device, log=log, parkour_policy=parkour_policy)
   record = torch.load(path, map_location="cpu", weights_only=True)
   result = {**result, "theta_offline": result["theta"], "theta": sweep["theta"], "closed_loop": sweep}
   record.update(theta=float(sweep["theta"]), metrics=result)
