@@ -8,6 +8,7 @@ exports, resumes bit for bit, evaluates)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import pytest
@@ -438,6 +439,8 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
 
   sha = hashlib.sha256(Path(res["student_checkpoint"]).read_bytes()).hexdigest()
   assert res["student_checkpoint_sha256"] == sha and f"policy sha256 {sha[:12]}" in (run_dir / "eval.md").read_text()
+  assert json.loads((run_dir / "eval.json").read_text())["student_checkpoint_sha256"] == sha  # the record holds it too
+  assert "kind-and-level cells:" in (run_dir / "eval_by_level.md").read_text()
 
 
 def test_student_needs_a_teacher_and_depth(configs, tmp_path):

@@ -313,8 +313,9 @@ def _latest_checkpoint(run_dir: Path) -> Path:
 def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str, episodes: int, teacher_path) -> dict:
   """Student (latest checkpoint) and teacher (history latent) on eval worlds of the same seed and config
   (no curriculum) -> eval.json / eval.md, with the student-minus-teacher differences."""
-  from parkoursafe.rl.runners.distill import load_teacher
+  from parkoursafe.eval.student_compare import comparison_markdown
   from parkoursafe.rl.models.student import ParkourPolicy
+  from parkoursafe.rl.runners.distill import load_teacher
 
   ckpt = _latest_checkpoint(run_dir)
   env_cfg = eval_env_config(cfg.env, episodes)
@@ -340,16 +341,17 @@ def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str,
          "seed": EVAL_SEED, "device": device, "num_envs": env.num_envs,
          "note": "same eval seed and terrain bank, one episode per world (up to MAX_EVAL_WORLDS): both "
                  "policies meet the same worlds"}
-  (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
-  d = res["difference_student_minus_teacher"]
   student_sha = file_sha256(ckpt)
   res["student_checkpoint_sha256"] = student_sha
+  (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
+  d = res["difference_student_minus_teacher"]
   md = (format_markdown(dict(res_s, seed=EVAL_SEED, policy_sha256=student_sha), f"parkour student, {run_dir.name}") + "\n"
         + format_markdown(dict(res_t, seed=EVAL_SEED, policy_sha256=teacher_info.get("sha256", "")),
                           f"parkour teacher (history latent), {Path(teacher_info['path']).name}")
         + f"\nstudent - teacher: waypoint fraction {100 * d['waypoint_fraction']:+.1f} pp, fall rate "
           f"{100 * d['fall_rate']:+.1f} pp, success rate {100 * d['success_rate']:+.1f} pp\n")
   (run_dir / "eval.md").write_text(md)
+  (run_dir / "eval_by_level.md").write_text(comparison_markdown(res))
   print(md, flush=True)
   return res
 

@@ -1,0 +1,74 @@
+"""The depth student against its teacher on the same worlds, by terrain kind and by kind and level.
+
+The student's goal: at least RATIO_GOAL of the teacher's waypoint fraction with at most FALLS_GOAL_PP more
+falls (percentage points), over all episodes, per kind and per kind and level. `evaluate_student`
+(cli/train_parkour.py) writes eval.json; `comparison_markdown` turns its two `evaluate_teacher` records
+into eval_by_level.md.
+"""
+
+from __future__ import annotations
+
+RATIO_GOAL = 0.9
+FALLS_GOAL_PP = 5.0
+
+
+def _cell(student: dict, teacher: dict) -> dict:
+  if student["episodes"] != teacher["episodes"]:
+    raise ValueError(f"student and teacher met different episode counts ({student['episodes']} and "
+                     f"{teacher['episodes']}): the comparison needs the same worlds")
+  sw, tw = 100.0 * student["waypoint_fraction"], 100.0 * teacher["waypoint_fraction"]
+  sf, tf = 100.0 * student["fall_rate"], 100.0 * teacher["fall_rate"]
+  ratio = sw / tw if tw > 0 else (1.0 if sw == 0 else float("inf"))
+  return {"episodes": int(student["episodes"]), "student_waypoints": sw, "teacher_waypoints": tw, "ratio": ratio,
+          "student_falls": sf, "teacher_falls": tf, "falls_diff_pp": sf - tf,
+          "meets": ratio >= RATIO_GOAL and sf - tf <= FALLS_GOAL_PP}
+
+
+def _pooled(cells: list[dict]) -> dict:
+  """Episode-weighted waypoint fraction and fall rate of several level cells (one record's shape)."""
+  n = sum(c["episodes"] for c in cells)
+  mean = lambda key: sum(c[key] * c["episodes"] for c in cells) / n if n else float("nan")  # noqa: E731
+  return {"episodes": n, "waypoint_fraction": mean("waypoint_fraction"), "fall_rate": mean("fall_rate")}
+
+
+def level_rows(res: dict) -> list[dict]:
+  """One row per (kind, level) both policies met, in the record's kind order and level order."""
+  s, t = res["student"]["by_terrain"], res["teacher"]["by_terrain"]
+  rows = []
+  for kind, levels in s.items():
+    for level in sorted(levels, key=int):
+      rows.append({"kind": kind, "level": int(level), **_cell(levels[level], t[kind][level])})
+  return rows
+
+
+def kind_rows(res: dict) -> list[dict]:
+  """One row per kind, its levels pooled by episode count."""
+  s, t = res["student"]["by_terrain"], res["teacher"]["by_terrain"]
+  return [{"kind": kind, **_cell(_pooled(list(levels.values())), _pooled(list(t[kind].values())))}
+          for kind, levels in s.items()]
+
+
+def comparison_markdown(res: dict) -> str:
+  """eval_by_level.md: overall, per kind, per kind and level, and how many cells meet the goal."""
+  overall = _cell(res["student"], res["teacher"])
+  kinds, levels = kind_rows(res), level_rows(res)
+  yes = lambda c: "yes" if c["meets"] else "**no**"  # noqa: E731
+
+  def line(label, c):
+    return (f"| {label} | {c['episodes']} | {c['student_waypoints']:.1f} | {c['teacher_waypoints']:.1f} | "
+            f"{c['ratio']:.2f} | {c['student_falls']:.1f} | {c['teacher_falls']:.1f} | {c['falls_diff_pp']:+.1f} | "
+            f"{yes(c)} |")
+
+  head = ["| {} | episodes | student waypoints (%) | teacher waypoints (%) | ratio | student falls (%) | "
+          "teacher falls (%) | falls diff (pp) | goal |", "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |"]
+  out = [f"# Student against teacher ({overall['episodes']} episodes, seed {res.get('seed', '?')}, the same worlds)", "",
+         f"Goal: at least {RATIO_GOAL:g} of the teacher's waypoint fraction with at most {FALLS_GOAL_PP:g} pp more falls.",
+         f"Student: `{res.get('student_checkpoint', '?')}` (sha256 {str(res.get('student_checkpoint_sha256', ''))[:12]}); "
+         f"teacher: `{res.get('teacher_checkpoint', {}).get('path', '?')}`.", "",
+         head[0].format("scope"), head[1], line("all", overall), *(line(k["kind"], k) for k in kinds), "",
+         head[0].format("kind | level"), "| --- " + head[1]]
+  out += [line(f"{r['kind']} | {r['level']}", r) for r in levels]
+  met = sum(r["meets"] for r in levels)
+  out += ["", f"kinds meeting the goal: {sum(k['meets'] for k in kinds)} of {len(kinds)}; kind-and-level cells: "
+          f"{met} of {len(levels)}", ""]
+  return "\n".join(out)
