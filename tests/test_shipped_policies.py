@@ -31,7 +31,8 @@ BEST = _checkpoints("default.yaml")
 def test_main_job_runs_the_best_system_and_says_which_inputs_are_privileged():
   """The default config: the clip-4.8 teacher, its 200-step LSTM ray selector on the theta of its own
   Depth2Ray sweep, the avoid policy on Depth2Ray's rays, the 1.2 m/s gate; its label names the privileged
-  parts, and the fully deployable config is the same but for the student and its depth-latent selector."""
+  parts, and the fully deployable config is the same but for the student in the teacher's place, with the
+  same selector switching on Depth2Ray's rays instead of the ray fan."""
   from parkoursafe.eval.config import load_eval_config
 
   best = load_eval_config(ROOT / "configs" / "eval" / "default.yaml")
@@ -46,7 +47,9 @@ def test_main_job_runs_the_best_system_and_says_which_inputs_are_privileged():
   _, theta, rec = load_predictor(ROOT / BEST["selector"] / "predictor.pt")
   assert (rec["model"], rec["history"], rec["input"]) == ("lstm", 50, "ray")
   paper = load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml")
-  assert paper.avoid_rays == "depth2ray" and paper.handover_max_speed == 1.2 and paper.selector_theta is None
+  assert paper.avoid_rays == paper.selector_rays == "depth2ray" and paper.handover_max_speed == 1.2
+  assert paper.checkpoints.selector == best.checkpoints.selector and paper.selector_theta == best.selector_theta
+  assert best.selector_rays == "privileged"  # the main job's selector reads the ray fan: privileged
   assert ParkourPolicy.load(ROOT / CKPT["parkour"]).is_student and "deployable" in paper.label
   assert paper.env == best.env and paper.checkpoints.avoid == best.checkpoints.avoid
 
@@ -70,10 +73,14 @@ def test_shipped_student_depth2ray_and_selector_load():
 
   assert camera_view(d2r.cfg, load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml").env.depth) == "depth_far"
   model, theta, rec = load_predictor(ROOT / CKPT["selector"] / "predictor.pt")
-  # the directory name is the cell (model_n<history>_<input>) the evaluation reports it as
-  assert Path(CKPT["selector"]).name == f"{rec['model']}_n{rec['history']}_{rec['input']}"
-  assert rec["feature_dim"] == 32 and theta == theta  # the student's 32-D depth latent; theta not NaN
+  # a ray-fan predictor, fed Depth2Ray's rays (selector_rays): the two fans must have the same rays
+  assert rec["input"] == "ray" and rec["feature_dim"] == d2r.cfg.num_rays and theta == theta
   assert not model.training
+  own = ROOT / "assets" / "policies" / "selector" / "lstm_n50_depth_latent"
+  model, theta, rec = load_predictor(own / "predictor.pt")
+  # the directory name is the cell (model_n<history>_<input>) the evaluation reports it as
+  assert own.name == f"{rec['model']}_n{rec['history']}_{rec['input']}"
+  assert rec["feature_dim"] == student.actor.cfg.latent_dim == 32 and theta == theta  # the student's latent
 
 
 def test_shipped_teacher_clips_as_it_trained():
@@ -177,15 +184,16 @@ def test_validation_theta_configs_act_on_the_best_row_of_their_sweep(config_name
   assert used["avoid"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.avoid)
 
 
-def test_deployable_selector_is_the_depth_latent_cell_of_the_shipped_student():
-  """paper_deployable.yaml's "ours": the LSTM n = 50 predictor on the depth student's 32-D latent, trained on
-  the 200-step target of data the shipped student collected, with the best theta of its own closed loop
-  (mixed_val, the 1.2 m/s gate)."""
+def test_the_students_own_selector_was_collected_and_closed_with_the_shipped_student():
+  """assets/policies/selector/lstm_n50_depth_latent: the LSTM n = 50 predictor on the depth student's 32-D
+  latent, trained on the 200-step target of data the shipped student collected, with the best theta of its
+  own closed loop (mixed_val, the 1.2 m/s gate), which ran that same student."""
+  import hashlib
   import json
 
   from parkoursafe.eval.closed_loop import best_row
 
-  folder = ROOT / CKPT["selector"]
+  folder = ROOT / "assets" / "policies" / "selector" / "lstm_n50_depth_latent"
   _, theta, rec = load_predictor(folder / "predictor.pt")
   assert (rec["model"], rec["history"], rec["input"], rec["feature_dim"]) == ("lstm", 50, "depth_latent", 32)
   assert rec["metrics"]["samples"]["horizon"] == 200
@@ -193,7 +201,6 @@ def test_deployable_selector_is_the_depth_latent_cell_of_the_shipped_student():
   assert theta == loop["theta"] == best_row(loop["rows"])["theta"]
   assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == 1.2
   meta = json.loads((folder / "dataset_metadata.json").read_text())
-  student = ROOT / CKPT["parkour"]
-  import hashlib
-
-  assert hashlib.sha256(student.read_bytes()).hexdigest() in json.dumps(meta), "collected with the shipped student"
+  sha = hashlib.sha256((ROOT / CKPT["parkour"]).read_bytes()).hexdigest()
+  assert meta["policies"]["parkour_policy"]["sha256"] == sha, "collected with the shipped student"
+  assert loop["checkpoints"]["parkour"]["sha256"] == sha, "its closed loop ran the shipped student"
