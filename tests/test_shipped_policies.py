@@ -107,6 +107,10 @@ def test_selector_labels_count_a_stall_as_the_evaluation_does():
   for path in (ROOT / "configs" / "train_selector.yaml", ROOT / "configs" / "train_selector_teacher_clip48_ray.yaml"):
     task = load(TrainSelectorConfig, path).collect.env.task
     assert (task.stall_terminate_s, task.stall_speed) == (ev.env.task.stall_terminate_s, ev.env.task.stall_speed) != (0, 0)
+  # the depth student's collection fails a stall sooner, on purpose (configs/train_selector_student.yaml):
+  # the student stops in front of a box it cannot climb, and that failure must land inside the reward horizon
+  task = load(TrainSelectorConfig, ROOT / "configs" / "train_selector_student.yaml").collect.env.task
+  assert 0 < task.stall_terminate_s < ev.env.task.stall_terminate_s and task.stall_speed == ev.env.task.stall_speed
 
 
 @pytest.mark.parametrize("gated_name, train_name", [
