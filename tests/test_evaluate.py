@@ -191,6 +191,11 @@ def test_tables_show_unavailable_methods_and_the_paper(tmp_path):
   t2 = table2_markdown(r, "paper_tracks")
   assert "| LSTM | 50 | not available (paper 95 %, 80.5) |" in t2
   assert "no selector predictor checkpoint at sel/<cell>" in t2 and t2.count("<cell>") == 2  # grouped: one reason
+  assert "2D Ray is **privileged** (the simulator's ray fan)" in t2
+  # selector_rays depth2ray: the ray cells switch on Depth2Ray's rays, and the column says so
+  r.checkpoints["selector/lstm_n50_ray"] = {"input": "depth_image", "trained_input": "ray"}
+  t2 = table2_markdown(r, "paper_tracks")
+  assert "2D Ray is deployable here" in t2 and "2D Ray is **privileged**" not in t2
 
 
 def first_frame_of_sub_filtered_png(path) -> np.ndarray:

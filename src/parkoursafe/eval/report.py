@@ -202,10 +202,16 @@ def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: 
 
 
 def table2_markdown(result: SuiteResult | None, suite_name: str, label: str = "") -> str:
+  # selector_rays depth2ray: the 2D Ray column's cells (trained on the fan) switch on Depth2Ray's rays
+  ray_on_d2r = result is not None and any(rec.get("trained_input") == "ray" for name, rec in result.checkpoints.items()
+                                          if name.startswith("selector/"))
+  ray_column = ("2D Ray is deployable here: its cells, trained on the simulator's ray fan, switch on Depth2Ray's rays "
+                "from depth (`selector_rays: depth2ray`)" if ray_on_d2r else
+                "2D Ray is **privileged** (the simulator's ray fan)")
   lines = ["# Table II: selector grid (model x history n x input)", "", *([f"System: {label}", ""] if label else []),
            *(inputs_legend([result]) if result is not None else []),
-           "Column inputs: Depth Latent and Depth Image are deployable, 2D Ray is **privileged** (the simulator's ray "
-           "fan). Every cell also runs the parkour and the avoid policy listed above.", "",
+           f"Column inputs: Depth Latent and Depth Image are deployable, {ray_column}. Every cell also runs the "
+           "parkour and the avoid policy listed above.", "",
            "Each cell: ours (success rate [95 % CI], mean completion time (s) [95 % CI], switches per episode) "
            "and the paper's (success %, time). " + PAPER_NOTE, ""]
   if result is None:
