@@ -82,9 +82,10 @@ def collected_parkour_policy(meta: dict) -> str | None:
   if not Path(path).is_file():
     raise FileNotFoundError(f"the dataset was collected with the parkour policy {path}, which is missing: the closed "
                             "loop must run the policy whose rewards the predictor learnt")
-  if rec.get("sha256") and file_sha256(path) != rec["sha256"]:
+  now = file_sha256(path) if rec.get("sha256") else None
+  if now is not None and now != rec["sha256"]:
     raise ValueError(f"the dataset was collected with {path} of sha256 {rec['sha256'][:12]}..., the file now has "
-                     f"{file_sha256(path)[:12]}...: collect again (--collect) or restore that file")
+                     f"{now[:12]}...: collect again (--collect) or restore that file")
   return str(path)
 
 

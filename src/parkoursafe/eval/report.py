@@ -150,7 +150,7 @@ def inputs_legend(results: list[SuiteResult]) -> list[str]:
     for name, rec in r.checkpoints.items():
       if (name == "selector" or name.startswith("selector/")) and rec.get("input") in SELECTOR_INPUTS:
         d, what = SELECTOR_INPUTS[rec["input"]]
-        if rec.get("trained_input", rec["input"]) != rec["input"]:
+        if "trained_input" in rec:  # build_method records it only where it differs from the input read
           what += f" (trained on its {rec['trained_input']} input: {SELECTOR_INPUTS[rec['trained_input']][1]})"
         seen.setdefault(f"selector ({rec['input']})", (d, what))
   if not seen:
