@@ -269,11 +269,16 @@ def test_selector_theta_override_is_used_and_recorded(tmp_path):
   path.write_text(yaml.safe_dump(cfg))
   out = tmp_path / "out"
   load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "2", "--out", str(out), "--no-videos",
-                      "--suite", "paper_tracks", "--methods", "selector", "--selector-theta", "1e6"])
+                      "--suite", "paper_tracks", "--methods", "selector", "--selector-theta", "1e6",
+                      "--max-num-envs", "1"])
   rec = json.loads((out / "evaluation.json").read_text())
   s = rec["suites"]["paper_tracks"]
   assert s["checkpoints"]["selector"]["theta"] == 1e6 and abs(s["checkpoints"]["selector"]["theta_trained"]) < 1
+  # recorded as the config names it, not as this machine's absolute folder
+  assert s["checkpoints"]["selector"]["path"] == "assets/policies/selector_teacher_clip48_h200/lstm_n50_ray/predictor.pt"
   assert s["methods"]["selector"]["summary"]["episodes"] == 2
   rows = [r for r in csv.DictReader(open(out / "episodes.csv"))]
   assert rows and all(float(r["parkour_share"]) == 0.0 for r in rows), "theta 1e6 must hand every step to avoid"
+  # --max-num-envs 1: one world runs both episodes, one after the other, on the schedule's tracks
+  assert rec["config"]["max_num_envs"] == 1 and [(r["world"], r["slot"]) for r in rows] == [("0", "0"), ("0", "1")]
   assert rec["config"]["selector_theta"] == 1e6 and "acts on theta = 1e+06" in (out / "table1.md").read_text()

@@ -9,7 +9,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-import yaml
 
 from parkoursafe.config import ConfigError, from_dict
 from parkoursafe.eval.closed_loop import apply_closed_loop_theta, best_row, candidate_thetas, closed_loop_theta
@@ -51,24 +50,12 @@ def test_config_keys_are_checked():
     ClosedLoopThetaConfig(enabled=True, quantiles=())
 
 
-def short_eval_config(tmp_path: Path) -> Path:
-  """The teacher and the avoid policy on the default evaluation env, 0.6 s episodes (a CPU test), gate 1.2 m/s."""
-  cfg = testlib.eval_config_dict()
-  cfg["checkpoints"].update(parkour="assets/policies/parkour_teacher_clip48_cpu/policy.pt",
-                            avoid="assets/policies/avoid/policy.pt")
-  cfg["env"]["task"].update(episode_length_s=0.6, stall_terminate_s=0.3)
-  cfg["handover_max_speed"] = 1.2
-  path = tmp_path / "eval.yaml"
-  path.write_text(yaml.safe_dump(cfg))
-  return path
-
-
 def test_closed_loop_runs_each_theta_on_the_same_episodes_and_rewrites_the_cell(tmp_path):
   """theta -1e6 hands every step to parkour, 1e6 every step to avoid; the chosen theta is one of them and
   lands in predictor.pt (what the runtime loads) and result.json, the offline one beside it."""
   from parkoursafe.selector.train import load_predictor
 
-  cfg = ClosedLoopThetaConfig(enabled=True, eval_config=str(short_eval_config(tmp_path)), episodes=3,
+  cfg = ClosedLoopThetaConfig(enabled=True, eval_config=str(testlib.short_eval_config(tmp_path)), episodes=3,
                               thetas=(-1e6, 1e6))
   sweep = closed_loop_theta(cfg, CELL / "predictor.pt", [-1e6, 1e6], "cpu", log=lambda s: None)
   rows = {r["theta"]: r for r in sweep["rows"]}

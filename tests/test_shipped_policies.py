@@ -188,19 +188,26 @@ def test_validation_theta_configs_act_on_the_best_row_of_their_sweep(config_name
   assert used["avoid"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.avoid)
 
 
-def test_the_students_own_selector_was_collected_and_closed_with_the_shipped_student():
-  """assets/policies/selector/lstm_n50_depth_latent: the LSTM n = 50 predictor on the depth student's 32-D
-  latent, trained on the 200-step target of data the shipped student collected, with the best theta of its
-  own closed loop (mixed_val, the 1.2 m/s gate), which ran that same student."""
+@pytest.mark.parametrize("name, kind, dim, horizon, config", [
+    ("lstm_n50_depth_latent", "depth_latent", 32, 200, "train_selector_student.yaml"),
+    ("lstm_n50_ray_h400", "ray", 11, 400, "train_selector_student_ray_h400.yaml")])
+def test_the_students_own_selectors_were_collected_and_closed_with_the_shipped_student(name, kind, dim, horizon, config):
+  """assets/policies/selector/: the LSTM n = 50 predictors on the depth student's 32-D latent (200-step target)
+  and on the ray fan (400-step target, its own config), trained on data the shipped student collected, each
+  with the best theta of its own closed loop (mixed_val, the 1.2 m/s gate), which ran that same student."""
   import hashlib
   import json
 
+  from parkoursafe.config import load
   from parkoursafe.eval.closed_loop import best_row
+  from parkoursafe.selector.config import TrainSelectorConfig
 
-  folder = ROOT / "assets" / "policies" / "selector" / "lstm_n50_depth_latent"
+  folder = ROOT / "assets" / "policies" / "selector" / name
   _, theta, rec = load_predictor(folder / "predictor.pt")
-  assert (rec["model"], rec["history"], rec["input"], rec["feature_dim"]) == ("lstm", 50, "depth_latent", 32)
-  assert rec["metrics"]["samples"]["horizon"] == 200
+  assert (rec["model"], rec["history"], rec["input"], rec["feature_dim"]) == ("lstm", 50, kind, dim)
+  train = load(TrainSelectorConfig, ROOT / "configs" / config)
+  assert rec["metrics"]["samples"]["horizon"] == horizon == train.samples.horizon
+  assert train.cell == f"model=lstm,n=50,input={kind}" and train.collect.parkour_policy == CKPT["parkour"]
   loop = rec["metrics"]["closed_loop"]
   assert theta == loop["theta"] == best_row(loop["rows"])["theta"]
   assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == 1.2
@@ -208,3 +215,39 @@ def test_the_students_own_selector_was_collected_and_closed_with_the_shipped_stu
   sha = hashlib.sha256((ROOT / CKPT["parkour"]).read_bytes()).hexdigest()
   assert meta["policies"]["parkour_policy"]["sha256"] == sha, "collected with the shipped student"
   assert loop["checkpoints"]["parkour"]["sha256"] == sha, "its closed loop ran the shipped student"
+
+
+def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deployable_system():
+  """assets/policies/selector_deployable (paper_deployable.yaml's Table II grid): every cell is the predictor of
+  the cell it names as its source, byte for byte but for theta, and that theta is the best row of a closed
+  loop run in the deployable system itself: the shipped student, Depth2Ray's rays for the selector and the
+  avoid policy, the 1.2 m/s gate."""
+  import json
+
+  from parkoursafe.eval.closed_loop import best_row
+  from parkoursafe.eval.config import load_eval_config
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  paper = load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml")
+  grid = ROOT / paper.checkpoints.selector_grid
+  cells = sorted(grid.parent.glob("*/predictor.pt"))
+  assert len(cells) >= 6 and grid.parent.name == "selector_deployable"
+  for path in cells:
+    name = path.parent.name
+    _, theta, rec = load_predictor(path)
+    assert name == f"{rec['model']}_n{rec['history']}_{rec['input']}", name
+    result = json.loads((path.parent / "result.json").read_text())
+    source = result["theta_source"]
+    src = ROOT / source["cell"] / "predictor.pt"
+    assert file_sha256(src) == source["predictor_sha256"], f"{name}: its source changed since"
+    src_rec = torch.load(src, map_location="cpu", weights_only=True)
+    assert src_rec["theta"] == source["theta"] and src_rec.keys() == rec.keys(), name
+    for key, value in src_rec["state_dict"].items():
+      assert torch.equal(value, rec["state_dict"][key]), f"{name}: {key} differs from its source"
+    loop = rec["metrics"]["closed_loop"]
+    assert theta == result["theta"] == loop["theta"] == best_row(loop["rows"])["theta"], name
+    assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == paper.handover_max_speed, name
+    used = loop["checkpoints"]
+    assert used["parkour"]["sha256"] == file_sha256(ROOT / paper.checkpoints.parkour), f"{name}: not the shipped student"
+    assert used["avoid"]["rays"].startswith("depth2ray"), name
+    assert used["selector"]["input"] in ("depth_image", "depth_latent"), f"{name}: switched on privileged rays"

@@ -42,3 +42,18 @@ def eval_config_dict() -> dict:
   cfg.update(avoid_rays="privileged", handover_max_speed=None, selector_theta=None)
   cfg["videos"].update(format="apng", suites=[])
   return cfg
+
+
+def short_eval_config(tmp_path: Path) -> Path:
+  """The teacher and the avoid policy on the default evaluation env, 0.6 s episodes (a CPU test), gate 1.2 m/s:
+  eval.yaml in tmp_path."""
+  import yaml
+
+  cfg = eval_config_dict()
+  cfg["checkpoints"].update(parkour="assets/policies/parkour_teacher_clip48_cpu/policy.pt",
+                            avoid="assets/policies/avoid/policy.pt")
+  cfg["env"]["task"].update(episode_length_s=0.6, stall_terminate_s=0.3)
+  cfg["handover_max_speed"] = 1.2
+  path = tmp_path / "eval.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  return path

@@ -20,4 +20,6 @@ selector_rays: depth2ray          # a selector trained on the ray fan switches o
 checkpoints:
   parkour: assets/policies/parkour_student/student.pt
   selector: assets/policies/selector_teacher_clip48/lstm_n50_ray_h200_closed_loop
-  selector_grid: "assets/policies/selector_teacher_clip48_h200/{model}_n{n}_{input}"   # Table II: every ray cell on Depth2Ray's rays
+  # Table II: the teacher's ray cells on Depth2Ray's rays and the student's depth-latent cell, each theta chosen
+  # in closed loop in this system (scripts/choose_selector_theta.py; assets/policies/selector_deployable/)
+  selector_grid: "assets/policies/selector_deployable/{model}_n{n}_{input}"

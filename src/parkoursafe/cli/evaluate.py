@@ -58,6 +58,9 @@ def parse_args(argv=None):
   ap.add_argument("--selector-theta", type=finite_float, default=None,
                   help="act on this theta for \"selector\" instead of its trained one (a closed-loop sweep; "
                        "default: the config's selector_theta, null: the trained theta)")
+  ap.add_argument("--max-num-envs", type=positive_int, default=None,
+                  help="worlds stepped at once; each runs its share of the episodes one after another (default: "
+                       "the config's max_num_envs). On a CPU a few dozen worlds step faster per world than 1024")
   ap.add_argument("--debug", action="store_true", help="on an error, print the traceback too")
   return ap.parse_args(argv)
 
@@ -120,6 +123,8 @@ def main(argv=None) -> dict:
     validate(cfg, "--handover-blend-steps")
   if args.selector_theta is not None:
     cfg = dataclasses.replace(cfg, selector_theta=args.selector_theta)
+  if args.max_num_envs is not None:
+    cfg = dataclasses.replace(cfg, max_num_envs=args.max_num_envs)
   device = resolve_device(args.device or cfg.device)
   episodes = args.episodes or (cfg.cpu_episodes if device == "cpu" else cfg.gpu_episodes)
   methods, cells = method_list(args.methods, cfg, device)

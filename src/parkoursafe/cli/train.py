@@ -5,6 +5,7 @@
   parkoursafe-train student --teacher TEACHER ...                          the depth student (DAgger)
   parkoursafe-train depth2ray ...                                          Depth2Ray (depth -> rays)
   parkoursafe-train selector [--collect] ...                               the policy selector
+  parkoursafe-train selector-theta --cells ... --out ...                   cells' theta for another system
 
 `parkoursafe-train STAGE --help` lists a stage's options. A config is a file of yours or, when no such
 file exists, the package's own of that name (configs/...).
@@ -23,6 +24,7 @@ STAGES = {
   "student": ("train_parkour", ["--phase", "student"]),
   "depth2ray": ("train_parkour", ["--phase", "depth2ray"]),
   "selector": ("train_selector", []),
+  "selector-theta": ("choose_selector_theta", []),
 }
 
 

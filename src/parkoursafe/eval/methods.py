@@ -189,7 +189,8 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
       rays = FeatureExtractor("depth_image", depth2ray=policies.get("depth2ray"), camera=env.depth_camera)
     return runtime.ReachAvoidSelector(parkour, avoid, env.ray_fan.angles, rays, name=name, gate=gate,
                                       blend_steps=blend_steps)
-  path = checkpoint_file(selector_checkpoint(name, ckpts), "selector predictor",
+  given = selector_checkpoint(name, ckpts)
+  path = checkpoint_file(given, "selector predictor",
                          "train it: scripts/train_selector.py (one cell, or --grid for Table II)")
   from parkoursafe.selector.train import load_predictor
 
@@ -203,7 +204,9 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
     kind = "depth_image"  # the same 11 log-encoded rays, predicted from depth
   depth2ray = policies.get("depth2ray") if kind == "depth_image" else None
   features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera=env.depth_camera)
-  record = {"path": str(path), **_file_record(path), "theta": theta, "input": kind}
+  # the path as the config gives it (the resolved one names this machine's folders), as the other policies'
+  record = {"path": str(Path(given) / "predictor.pt") if path.is_dir() else given, **_file_record(path),
+            "theta": theta, "input": kind}
   if trained != kind:
     record["trained_input"] = trained
   if name == "selector" and selector_theta is not None:
