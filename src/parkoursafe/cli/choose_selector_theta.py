@@ -10,8 +10,8 @@ parkour policy walks another way, and the rays come from depth. This copies each
 chosen by the same rule (most successes on the validation tracks, then the shortest completion time,
 then the lowest theta) in the evaluation config's system; the source cells stay as they are. Each copy's
 result.json keeps the source's theta and sha256 and the sweep ("closed_loop"). A cell already in --out with
-its sweep is skipped, so a stopped run continues where it left off; --max-minutes stops between thetas'
-sweeps of cells (a cell is written whole or not at all).
+its sweep is skipped, so a stopped run continues where it left off; --max-minutes starts no new cell
+after its budget (a cell is written whole or not at all).
 """
 
 from __future__ import annotations
