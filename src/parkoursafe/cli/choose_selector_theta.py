@@ -17,7 +17,6 @@ after its budget (a cell is written whole or not at all).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import shutil
 import time
@@ -79,13 +78,13 @@ def candidates(args, theta: float) -> list[float]:
 
 def choose_for_cell(src: Path, dst: Path, args, log=print) -> dict:
   """Copies cell `src` to `dst` with theta chosen in closed loop in args.eval_config's system; returns its result."""
-  from parkoursafe.eval.closed_loop import closed_loop_theta
-  from parkoursafe.rl.checkpoint import atomic_save, file_sha256
+  from parkoursafe.eval.closed_loop import closed_loop_theta, save_cell
+  from parkoursafe.rl.checkpoint import file_sha256
   from parkoursafe.selector.config import ClosedLoopThetaConfig
   from parkoursafe.selector.train import load_predictor
-  import torch
 
-  _, theta, saved = load_predictor(src / "predictor.pt")  # fails on a foreign file before any episode runs
+  # the file's contents, checked (a foreign file fails before any episode runs); the copy is made from them
+  _, theta, saved = load_predictor(src / "predictor.pt")
   # the training's result: result.json beside it, else the copy the predictor file carries
   source = json.loads((src / "result.json").read_text()) if (src / "result.json").is_file() else dict(saved["metrics"])
   thetas = candidates(args, theta)
@@ -95,12 +94,9 @@ def choose_for_cell(src: Path, dst: Path, args, log=print) -> dict:
   tmp = dst.with_name(dst.name + ".tmp")
   shutil.rmtree(tmp, ignore_errors=True)
   tmp.mkdir(parents=True)
-  record = torch.load(src / "predictor.pt", map_location="cpu", weights_only=True)
   result = {**source, "theta": sweep["theta"], "closed_loop": sweep,
             "theta_source": {"cell": str(src), "theta": theta, "predictor_sha256": file_sha256(src / "predictor.pt")}}
-  record.update(theta=float(sweep["theta"]), metrics=result)
-  atomic_save(record, tmp / "predictor.pt")
-  (tmp / "result.json").write_text(json.dumps(result, indent=2, default=float))
+  save_cell(saved, result, tmp)
   shutil.rmtree(dst, ignore_errors=True)
   tmp.rename(dst)  # the cell appears whole or not at all
   log(f"[{dst.name}] theta {theta:.4g} -> {sweep['theta']:.4g} (closed loop, {args.episodes} episodes of {sweep['suite']})")
@@ -140,12 +136,11 @@ def main(argv=None) -> dict:
   out = Path(args.out)
   out.mkdir(parents=True, exist_ok=True)
   deadline = time.monotonic() + 60 * args.max_minutes if args.max_minutes else None
-  results, skipped = {}, []
+  results, skipped, done = {}, [], chosen_cells(out)
   for i, src in enumerate(folders):
     dst = out / src.name
-    done = dst / "result.json"
-    if done.is_file() and "closed_loop" in json.loads(done.read_text()):
-      results[src.name] = json.loads(done.read_text())
+    if src.name in done:
+      results[src.name] = done[src.name]
       print(f"cell {i + 1}/{len(folders)}: {src.name} already chosen, kept", flush=True)
       continue
     if deadline is not None and time.monotonic() > deadline:

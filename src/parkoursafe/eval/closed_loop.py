@@ -95,8 +95,14 @@ def apply_closed_loop_theta(cfg: ClosedLoopThetaConfig, result: dict, cell_dir: 
   sweep = closed_loop_theta(cfg, path, candidate_thetas(cfg, result), device, log=log, parkour_policy=parkour_policy)
   record = torch.load(path, map_location="cpu", weights_only=True)
   result = {**result, "theta_offline": result["theta"], "theta": sweep["theta"], "closed_loop": sweep}
-  record.update(theta=float(sweep["theta"]), metrics=result)
-  atomic_save(record, path)
-  (cell_dir / "result.json").write_text(json.dumps(result, indent=2, default=float))
+  save_cell(record, result, cell_dir)
   log(f"[{result['name']}] theta {result['theta_offline']:.4g} (offline) -> {sweep['theta']:.4g} (closed loop)")
   return result
+
+
+def save_cell(record: dict, result: dict, cell_dir: Path) -> None:
+  """A cell's predictor.pt (`record`, a predictor file's contents) with result["theta"] and the result as its
+  metrics, and its result.json, into `cell_dir`."""
+  record = {**record, "theta": float(result["theta"]), "metrics": result}
+  atomic_save(record, cell_dir / "predictor.pt")
+  (cell_dir / "result.json").write_text(json.dumps(result, indent=2, default=float))
