@@ -282,3 +282,28 @@ def test_selector_theta_override_is_used_and_recorded(tmp_path):
   # --max-num-envs 1: one world runs both episodes, one after the other, on the schedule's tracks
   assert rec["config"]["max_num_envs"] == 1 and [(r["world"], r["slot"]) for r in rows] == [("0", "0"), ("0", "1")]
   assert rec["config"]["selector_theta"] == 1e6 and "acts on theta = 1e+06" in (out / "table1.md").read_text()
+
+
+def test_a_theta_only_grid_cell_runs_on_its_source_weights_and_records_both(tmp_path):
+  """A Table II cell of assets/policies/selector_deployable (a result.json alone) acts on its own theta, with the
+  weights of the cell it names; the record keeps the folder as the config names it, the weights' file and
+  the sha256 of each."""
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  cfg = testlib.eval_config_dict()
+  cfg["checkpoints"].update(parkour="assets/policies/parkour_teacher_clip48_cpu/policy.pt", avoid=str(AVOID),
+                            selector_grid="assets/policies/selector_deployable/{model}_n{n}_{input}")
+  cfg["env"]["task"].update(episode_length_s=0.4, stall_terminate_s=0.3)
+  path = tmp_path / "eval.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  out = tmp_path / "out"
+  load_script().main(["--config", str(path), "--device", "cpu", "--episodes", "1", "--out", str(out), "--no-videos",
+                      "--suite", "paper_tracks", "--methods", "selector/lstm_n50_ray"])
+  s = json.loads((out / "evaluation.json").read_text())["suites"]["paper_tracks"]
+  rec = s["checkpoints"]["selector/lstm_n50_ray"]
+  cell = ROOT / "assets" / "policies" / "selector_deployable" / "lstm_n50_ray"
+  assert rec["path"] == "assets/policies/selector_deployable/lstm_n50_ray"
+  assert rec["weights"] == "assets/policies/selector_teacher_clip48_h200/lstm_n50_ray/predictor.pt"
+  assert rec["sha256"] == file_sha256(ROOT / rec["weights"]) and rec["theta_file_sha256"] == file_sha256(cell / "result.json")
+  assert rec["theta"] == json.loads((cell / "result.json").read_text())["theta"] != pytest.approx(0.00905)
+  assert s["methods"]["selector/lstm_n50_ray"]["summary"]["episodes"] == 1

@@ -218,27 +218,31 @@ def test_the_students_own_selectors_were_collected_and_closed_with_the_shipped_s
 
 
 def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deployable_system():
-  """assets/policies/selector_deployable (paper_deployable.yaml's Table II grid): every cell is the predictor of
-  the cell it names as its source, byte for byte but for theta, and that theta is the best row of a closed
-  loop run in the deployable system itself: the shipped student, Depth2Ray's rays for the selector and the
-  avoid policy, the 1.2 m/s gate."""
+  """assets/policies/selector_deployable (paper_deployable.yaml's Table II grid): every cell is theta-only, the
+  predictor of the cell it names as its source (unchanged since, by sha256) with its own theta, and that theta is
+  the best row of a closed loop run in the deployable system itself: the shipped student, Depth2Ray's rays for
+  the selector and the avoid policy, the 1.2 m/s gate."""
   import json
 
   from parkoursafe.eval.closed_loop import best_row
   from parkoursafe.eval.config import load_eval_config
   from parkoursafe.rl.checkpoint import file_sha256
+  from parkoursafe.selector.train import is_theta_only_cell, predictor_weights
 
   paper = load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml")
   grid = ROOT / paper.checkpoints.selector_grid
-  cells = sorted(grid.parent.glob("*/predictor.pt"))
+  cells = sorted(p for p in grid.parent.iterdir() if p.is_dir())
   assert len(cells) >= 6 and grid.parent.name == "selector_deployable"
-  for path in cells:
-    name = path.parent.name
-    _, theta, rec = load_predictor(path)
+  assert not list(grid.parent.rglob("*.pt")), "theta-only cells: no weights of their own"
+  for folder in cells:
+    name = folder.name
+    assert is_theta_only_cell(folder), name
+    _, theta, rec = load_predictor(folder)  # checks the source's sha256
     assert name == f"{rec['model']}_n{rec['history']}_{rec['input']}", name
-    result = json.loads((path.parent / "result.json").read_text())
+    result = json.loads((folder / "result.json").read_text())
     source = result["theta_source"]
-    src = ROOT / source["cell"] / "predictor.pt"
+    src = predictor_weights(folder)
+    assert src.resolve().parent.parent.parent == (ROOT / "assets" / "policies").resolve(), f"{name}: not a shipped cell"
     assert file_sha256(src) == source["predictor_sha256"], f"{name}: its source changed since"
     src_rec = torch.load(src, map_location="cpu", weights_only=True)
     assert src_rec["theta"] == source["theta"] and src_rec.keys() == rec.keys(), name

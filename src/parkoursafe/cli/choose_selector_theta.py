@@ -9,7 +9,9 @@ selector and the avoid policy on Depth2Ray's rays), the same theta can switch to
 parkour policy walks another way, and the rays come from depth. This copies each cell to --out with theta
 chosen by the same rule (most successes on the validation tracks, then the shortest completion time,
 then the lowest theta) in the evaluation config's system; the source cells stay as they are. Each copy's
-result.json keeps the source's theta and sha256 and the sweep ("closed_loop"). A cell already in --out with
+copy is theta-only: its result.json alone, with the sweep ("closed_loop") and the source's folder (relative to
+the copy), theta and sha256 ("theta_source"); the runtime loads the source's weights and checks that sha256
+(`selector.train.load_predictor`), so no weights are duplicated. A cell already in --out with
 its sweep is skipped, so a stopped run continues where it left off; --max-minutes starts no new cell
 after its budget (a cell is written whole or not at all).
 """
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -32,7 +35,7 @@ def parse_args(argv=None):
   ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 1)[1],
                                formatter_class=argparse.RawDescriptionHelpFormatter)
   ap.add_argument("--cells", nargs="+", required=True,
-                  help="cell folders (predictor.pt, and result.json where training wrote one), or one pattern "
+                  help="cell folders (predictor.pt, and result.json where training wrote one; or theta-only cells), or one pattern "
                        "with {model}, {n}, {input}: every existing cell of MLP/LSTM x n 10/20/50 x the three inputs")
   ap.add_argument("--out", required=True, help="folder of the copies (one sub-folder per cell)")
   ap.add_argument("--eval-config", default="configs/eval/paper_deployable.yaml",
@@ -57,17 +60,18 @@ def parse_args(argv=None):
 def cell_folders(specs: list[str]) -> list[Path]:
   """The cell folders named by `specs`: the folders themselves, or one pattern's existing cells."""
   from parkoursafe.selector.config import GridConfig, grid_cells
+  from parkoursafe.selector.train import is_selector_cell
 
   if len(specs) == 1 and "{" in specs[0]:
     found = [resources.resolve(specs[0].format(model=c.model, n=c.n, input=c.input)) for c in grid_cells(GridConfig())]
-    found = [p for p in found if (p / "predictor.pt").is_file()]
+    found = [p for p in found if is_selector_cell(p)]
     if not found:
-      raise FileNotFoundError(f"no cell with a predictor.pt matches {specs[0]}")
+      raise FileNotFoundError(f"no cell (predictor.pt, or a theta-only cell) matches {specs[0]}")
     return found
   folders = [resources.resolve(s) for s in specs]
   for p in folders:
-    if not (p / "predictor.pt").is_file():
-      raise FileNotFoundError(f"{p} is not a selector cell folder (no predictor.pt)")
+    if not is_selector_cell(p):
+      raise FileNotFoundError(f"{p} is not a selector cell folder (no predictor.pt, not a theta-only cell)")
   return folders
 
 
@@ -78,25 +82,29 @@ def candidates(args, theta: float) -> list[float]:
 
 def choose_for_cell(src: Path, dst: Path, args, log=print) -> dict:
   """Copies cell `src` to `dst` with theta chosen in closed loop in args.eval_config's system; returns its result."""
-  from parkoursafe.eval.closed_loop import closed_loop_theta, save_cell
+  from parkoursafe.eval.closed_loop import closed_loop_theta
   from parkoursafe.rl.checkpoint import file_sha256
   from parkoursafe.selector.config import ClosedLoopThetaConfig
-  from parkoursafe.selector.train import load_predictor
+  from parkoursafe.selector.train import load_predictor, predictor_weights
 
-  # the file's contents, checked (a foreign file fails before any episode runs); the copy is made from them
-  _, theta, saved = load_predictor(src / "predictor.pt")
+  # the file's contents, checked (a foreign file fails before any episode runs)
+  _, theta, saved = load_predictor(src)
   # the training's result: result.json beside it, else the copy the predictor file carries
   source = json.loads((src / "result.json").read_text()) if (src / "result.json").is_file() else dict(saved["metrics"])
+  source.pop("theta_source", None)  # a theta-only source: the copy names the weights' own cell
+  weights = predictor_weights(src)
   thetas = candidates(args, theta)
   cfg = ClosedLoopThetaConfig(enabled=True, eval_config=args.eval_config, suite=args.suite, episodes=args.episodes,
                               thetas=tuple(thetas))
-  sweep = closed_loop_theta(cfg, src / "predictor.pt", thetas, args.device, log=log)
+  sweep = closed_loop_theta(cfg, src, thetas, args.device, log=log)
   tmp = dst.with_name(dst.name + ".tmp")
   shutil.rmtree(tmp, ignore_errors=True)
   tmp.mkdir(parents=True)
+  # the weights' cell relative to the copy, so the pair moves together (a repository clone, the installed package)
   result = {**source, "theta": sweep["theta"], "closed_loop": sweep,
-            "theta_source": {"cell": str(src), "theta": theta, "predictor_sha256": file_sha256(src / "predictor.pt")}}
-  save_cell(saved, result, tmp)
+            "theta_source": {"cell": os.path.relpath(weights.parent.resolve(), dst.resolve()), "theta": theta,
+                             "predictor_sha256": file_sha256(weights)}}
+  (tmp / "result.json").write_text(json.dumps(result, indent=2, default=float))
   shutil.rmtree(dst, ignore_errors=True)
   tmp.rename(dst)  # the cell appears whole or not at all
   log(f"[{dst.name}] theta {theta:.4g} -> {sweep['theta']:.4g} (closed loop, {args.episodes} episodes of {sweep['suite']})")

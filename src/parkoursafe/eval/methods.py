@@ -11,6 +11,7 @@ checkpoint, a module not written yet), which the evaluation prints as "not avail
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Protocol
 
@@ -192,9 +193,9 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   given = selector_checkpoint(name, ckpts)
   path = checkpoint_file(given, "selector predictor",
                          "train it: scripts/train_selector.py (one cell, or --grid for Table II)")
-  from parkoursafe.selector.train import load_predictor
+  from parkoursafe.selector.train import is_theta_only_cell, load_predictor, predictor_weights
 
-  predictor, theta, record = load_predictor(path / "predictor.pt" if path.is_dir() else path, device=env.device)
+  predictor, theta, record = load_predictor(path, device=env.device)
   trained = kind = record["input"]
   if kind == "depth_latent" and not getattr(parkour, "is_student", False):
     raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
@@ -205,8 +206,13 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   depth2ray = policies.get("depth2ray") if kind == "depth_image" else None
   features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera=env.depth_camera)
   # the path as the config gives it (the resolved one names this machine's folders), as the other policies'
-  record = {"path": str(Path(given) / "predictor.pt") if path.is_dir() else given, **_file_record(path),
-            "theta": theta, "input": kind}
+  if is_theta_only_cell(path):  # theta from the cell's result.json, the weights from the cell it names
+    weights = os.path.normpath(Path(given) / os.path.relpath(predictor_weights(path), path))
+    record = {"path": given, "theta_file_sha256": file_sha256(path / "result.json"), "weights": weights,
+              "sha256": file_sha256(predictor_weights(path))}
+  else:
+    record = {"path": str(Path(given) / "predictor.pt") if path.is_dir() else given, **_file_record(predictor_weights(path))}
+  record.update(theta=theta, input=kind)
   if trained != kind:
     record["trained_input"] = trained
   if name == "selector" and selector_theta is not None:

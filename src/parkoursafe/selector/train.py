@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import time
 from pathlib import Path
 
@@ -231,9 +232,44 @@ def save_predictor(path: Path, model, cell: Cell, pcfg: PredictorConfig, theta: 
                "state_dict": model.state_dict(), "theta": float(theta), "metrics": metrics}, path)
 
 
-def load_predictor(path, device="cpu"):
-  """-> (predictor in eval mode, theta, the saved record). Raises on a missing or foreign file."""
+THETA_CELL_FILE = "result.json"  # a theta-only cell: this file alone, with "theta" and "theta_source"
+
+
+def is_theta_only_cell(path) -> bool:
+  """A cell folder without weights of its own: result.json whose theta_source names the cell that holds them
+  (scripts/choose_selector_theta.py writes these: the same predictor, theta chosen for another system)."""
   path = Path(path)
+  if not path.is_dir() or (path / "predictor.pt").is_file() or not (path / THETA_CELL_FILE).is_file():
+    return False
+  return "theta_source" in json.loads((path / THETA_CELL_FILE).read_text())
+
+
+def is_selector_cell(path) -> bool:
+  """A folder `load_predictor` reads: predictor.pt, or a theta-only cell."""
+  return (Path(path) / "predictor.pt").is_file() or is_theta_only_cell(path)
+
+
+def predictor_weights(path) -> Path:
+  """The file a selector path's weights come from: the file itself, a cell's predictor.pt, or the predictor.pt
+  of the cell a theta-only cell names (relative to the theta-only cell)."""
+  path = Path(path)
+  if not path.is_dir():
+    return path
+  if (path / "predictor.pt").is_file() or not is_theta_only_cell(path):
+    return path / "predictor.pt"
+  source = json.loads((path / THETA_CELL_FILE).read_text())["theta_source"]
+  return Path(os.path.normpath(path / source["cell"])) / "predictor.pt"
+
+
+def load_predictor(path, device="cpu"):
+  """-> (predictor in eval mode, theta, the saved record). `path`: a predictor file, a cell folder with
+  predictor.pt, or a theta-only cell folder (its source's weights, checked by sha256, with its own theta
+  and result as "theta" and "metrics"). Raises on a missing or foreign file, or a source changed since."""
+  path = Path(path)
+  if is_theta_only_cell(path):
+    return _load_theta_only_cell(path, device)
+  if path.is_dir():
+    path = path / "predictor.pt"
   if not path.is_file():
     raise FileNotFoundError(f"selector predictor not found: {path}")
   data = torch.load(path, map_location=device, weights_only=True)
@@ -245,6 +281,25 @@ def load_predictor(path, device="cpu"):
   model = make_predictor(data["model"], data["history"], data["feature_dim"], pcfg).to(device)
   model.load_state_dict(data["state_dict"])
   return model.eval(), float(data["theta"]), data
+
+
+def _load_theta_only_cell(cell_dir: Path, device):
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  result = json.loads((cell_dir / THETA_CELL_FILE).read_text())
+  source = result["theta_source"]
+  weights = predictor_weights(cell_dir)
+  if not weights.is_file():
+    raise FileNotFoundError(f"{cell_dir}: its source predictor {weights} (theta_source.cell "
+                            f"{source['cell']!r}, relative to the cell) is missing")
+  if file_sha256(weights) != source["predictor_sha256"]:
+    raise ValueError(f"{cell_dir}: its source predictor {weights} changed since theta was chosen "
+                     f"(sha256 {source['predictor_sha256'][:16]}... expected); choose theta again")
+  theta = result.get("theta")
+  if not isinstance(theta, (int, float)) or not math.isfinite(theta):
+    raise ValueError(f"{cell_dir / THETA_CELL_FILE}: theta must be a finite number, got {theta!r}")
+  model, _, data = load_predictor(weights, device)
+  return model, float(theta), {**data, "theta": float(theta), "metrics": result}
 
 
 # ------------------------------------------------------------------------------------------ tables
