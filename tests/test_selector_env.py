@@ -304,3 +304,23 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   sel.reset(torch.ones(N, dtype=torch.bool))
   a = sel.act(obs)
   assert a.shape == (N, 12) and sel.active.shape == (N,) and torch.isfinite(sel.r_hat).all()
+
+
+def test_refresh_clock_follows_the_camera_counter_and_accepts_a_rewind():
+  """The clock reads the camera's host step counter: a refresh whenever update() ran at a multiple of
+  update_every since the last observation; a counter rewound by an evaluation's restart owes none (the
+  observation after a restart is every world's first, and the reset mask flags it)."""
+  from types import SimpleNamespace
+
+  camera = SimpleNamespace(steps=0, cfg=SimpleNamespace(update_every=5))
+  clock = RefreshClock(SimpleNamespace(depth_camera=camera))
+  none, every = torch.zeros(2, dtype=torch.bool), torch.ones(2, dtype=torch.bool)
+  seen = []
+  for _ in range(7):
+    camera.steps += 1  # one update() per env step, as DepthCamera.update after the physics
+    seen.append(bool(clock.advance(none)[0]))
+  assert seen == [True, False, False, False, False, True, False]  # update() at steps 0 and 5 refreshed
+  camera.steps = 0  # rewound
+  assert clock.advance(every).all() and not clock.advance(none).any()  # steps 0 -> 0: nothing new yet
+  camera.steps = 1
+  assert clock.advance(none).all()  # update() at step 0 again refreshed

@@ -237,3 +237,17 @@ def test_run_folders_record_their_phase_and_refuse_another_before_writing(small_
     run(mod, "--phase", "student", "--device", "cpu", "--run-root", tmp_path, "--name", "s",
         "--teacher", tmp_path / "no_teacher")
   assert not (tmp_path / "s").exists()
+
+
+def test_fast_teacher_config_is_the_teacher_with_faster_commands_and_moving_starts():
+  from parkoursafe.config import load, to_dict
+
+  cls = load_script().TrainParkourTeacherConfig
+  base = to_dict(load(cls, ROOT / "configs" / "train_parkour_teacher.yaml"))
+  fast = to_dict(load(cls, ROOT / "configs" / "train_parkour_teacher_fast.yaml"))
+  assert fast["env"]["parkour"]["speed_range"] == [0.8, 2.0]
+  assert fast["env"]["parkour"]["start_speed_range"] == [0.0, 3.5]
+  assert fast["env"]["parkour"]["start_speed_fraction"] == 0.33
+  for key in ("speed_range", "start_speed_range", "start_speed_fraction"):
+    del base["env"]["parkour"][key], fast["env"]["parkour"][key]
+  assert fast == base

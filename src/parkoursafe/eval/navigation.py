@@ -88,6 +88,7 @@ class NavigationEvalEnv(ParkourEnv):
     self.skip_passed_waypoints = bool(skip_passed_waypoints)
     self.waypoint_skip_angle_deg = float(waypoint_skip_angle_deg)
     self._eval_ready = False
+    self._start_state: dict | None = None  # the state at the first restart(), which every later one restores
     super().__init__(cfg, device=device)
 
   # ---------------------------------------------------------------- set-up (the base constructor resets first)
@@ -104,8 +105,15 @@ class NavigationEvalEnv(ParkourEnv):
     self._eval_ready = True
 
   def restart(self):
-    """Every world back to its first episode slot (before each method): same tracks for all."""
+    """Every world back to its first episode slot (before each method): same tracks for all, and every
+    counter and random stream as before the first method (the depth camera's step, frame and reset
+    counters pick refresh steps, noise and pitch draws; the env's generators its resets), so each method
+    meets the same episodes, bit for bit on CPU, whichever ran before it."""
     self._ensure_eval()
+    if self._start_state is None:
+      self._start_state = self.state_dict()
+    else:
+      self.load_state_dict(self._start_state)
     self.next_slot.zero_()
     return self.reset()
 
