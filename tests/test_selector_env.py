@@ -324,3 +324,25 @@ def test_refresh_clock_follows_the_camera_counter_and_accepts_a_rewind():
   assert clock.advance(every).all() and not clock.advance(none).any()  # steps 0 -> 0: nothing new yet
   camera.steps = 1
   assert clock.advance(none).all()  # update() at step 0 again refreshed
+
+
+@pytest.mark.parametrize("cell", ["mlp_n50_ray", "lstm_n50_ray"])
+def test_a_half_precision_predictor_file_is_smaller_and_predicts_as_its_source(tmp_path, cell):
+  """save_half_precision: weight matrices stored as float16 (a smaller file), loaded back into float32
+  parameters; predictions agree with the float32 source's to a small fraction of their spread."""
+  from parkoursafe.selector.train import save_half_precision
+
+  src = ROOT / "assets" / "policies" / "selector_teacher_clip48_h200" / cell / "predictor.pt"
+  dst = save_half_precision(src, tmp_path / "predictor.pt")
+  assert dst.stat().st_size < 0.65 * src.stat().st_size
+  a, theta_a, rec_a = load_predictor(src)
+  b, theta_b, rec_b = load_predictor(dst)
+  assert theta_a == theta_b and rec_b["stored_dtype"] == "float16" and rec_a["metrics"] == rec_b["metrics"]
+  assert all(p.dtype == torch.float32 for p in b.parameters())
+  stored = torch.load(dst, weights_only=True)["state_dict"]
+  assert any(v.dtype == torch.float16 for v in stored.values()) and stored["target_mean"].dtype == torch.float32
+  x = b.in_mean + b.in_std * torch.randn(256, rec_a["history"], rec_a["feature_dim"], generator=torch.Generator().manual_seed(0))
+  with torch.no_grad():
+    pa, pb = a(x), b(x)
+  assert not torch.equal(pa, pb), "the weights were rounded"
+  assert (pa - pb).abs().max() < 0.01 * (pa.max() - pa.min())

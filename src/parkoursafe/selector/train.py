@@ -232,6 +232,21 @@ def save_predictor(path: Path, model, cell: Cell, pcfg: PredictorConfig, theta: 
                "state_dict": model.state_dict(), "theta": float(theta), "metrics": metrics}, path)
 
 
+HALF_MIN_ELEMENTS = 1024  # tensors at least this large (weight matrices) are the ones stored at half precision
+
+
+def save_half_precision(src, dst) -> Path:
+  """Writes predictor file `src` to `dst` with its weight matrices (tensors of HALF_MIN_ELEMENTS or more) at
+  half precision: about half the file. load_predictor loads them back into float32 parameters, so the
+  predictor computes in float32 and only those weights are rounded; biases and the normalisation stay
+  float32. Records "stored_dtype"."""
+  _, _, data = load_predictor(src)
+  state = {k: v.half() if v.is_floating_point() and v.numel() >= HALF_MIN_ELEMENTS else v
+           for k, v in data["state_dict"].items()}
+  atomic_save({**data, "state_dict": state, "stored_dtype": "float16"}, Path(dst))
+  return Path(dst)
+
+
 THETA_CELL_FILE = "result.json"  # a theta-only cell: this file alone, with "theta" and "theta_source"
 
 
@@ -279,7 +294,8 @@ def load_predictor(path, device="cpu"):
 
   pcfg = from_dict(PredictorConfig, data["predictor_config"], str(path))
   model = make_predictor(data["model"], data["history"], data["feature_dim"], pcfg).to(device)
-  model.load_state_dict(data["state_dict"])
+  # weights stored at half precision (save_half_precision) go back into the float32 parameters
+  model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["state_dict"].items()})
   return model.eval(), float(data["theta"]), data
 
 
