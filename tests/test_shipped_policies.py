@@ -218,10 +218,11 @@ def test_the_students_own_selectors_were_collected_and_closed_with_the_shipped_s
 
 
 def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deployable_system():
-  """assets/policies/selector_deployable (paper_deployable.yaml's Table II grid): every cell is theta-only, the
-  predictor of the cell it names as its source (unchanged since, by sha256) with its own theta, and that theta is
-  the best row of a closed loop run in the deployable system itself: the shipped student, Depth2Ray's rays for
-  the selector and the avoid policy, the 1.2 m/s gate."""
+  """assets/policies/selector_deployable (paper_deployable.yaml's Table II grid): a theta-only cell is the
+  predictor of the cell it names as its source (unchanged since, by sha256) with its own theta; a cell with
+  weights of its own (the depth-image column) was trained on the shipped student's rollouts, stored at half
+  precision. Either way theta is the best row of a closed loop run in the deployable system itself: the
+  shipped student, Depth2Ray's rays for the selector and the avoid policy, the 1.2 m/s gate."""
   import json
 
   from parkoursafe.eval.closed_loop import best_row
@@ -233,21 +234,27 @@ def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deploy
   grid = ROOT / paper.checkpoints.selector_grid
   cells = sorted(p for p in grid.parent.iterdir() if p.is_dir())
   assert len(cells) >= 6 and grid.parent.name == "selector_deployable"
-  assert not list(grid.parent.rglob("*.pt")), "theta-only cells: no weights of their own"
+  student = file_sha256(ROOT / paper.checkpoints.parkour)
   for folder in cells:
     name = folder.name
-    assert is_theta_only_cell(folder), name
-    _, theta, rec = load_predictor(folder)  # checks the source's sha256
+    _, theta, rec = load_predictor(folder)  # a theta-only cell: checks its source's sha256
     assert name == f"{rec['model']}_n{rec['history']}_{rec['input']}", name
     result = json.loads((folder / "result.json").read_text())
-    source = result["theta_source"]
-    src = predictor_weights(folder)
-    assert src.resolve().parent.parent.parent == (ROOT / "assets" / "policies").resolve(), f"{name}: not a shipped cell"
-    assert file_sha256(src) == source["predictor_sha256"], f"{name}: its source changed since"
-    src_rec = torch.load(src, map_location="cpu", weights_only=True)
-    assert src_rec["theta"] == source["theta"] and src_rec.keys() == rec.keys(), name
-    for key, value in src_rec["state_dict"].items():
-      assert torch.equal(value, rec["state_dict"][key]), f"{name}: {key} differs from its source"
+    if is_theta_only_cell(folder):
+      assert not list(folder.glob("*.pt")), name
+      source = result["theta_source"]
+      src = predictor_weights(folder)
+      assert src.resolve().parent.parent.parent == (ROOT / "assets" / "policies").resolve(), f"{name}: not shipped"
+      assert file_sha256(src) == source["predictor_sha256"], f"{name}: its source changed since"
+      src_rec = torch.load(src, map_location="cpu", weights_only=True)
+      assert src_rec["theta"] == source["theta"] and src_rec.keys() == rec.keys(), name
+      for key, value in src_rec["state_dict"].items():
+        assert torch.equal(value, rec["state_dict"][key]), f"{name}: {key} differs from its source"
+    else:
+      assert rec["input"] == "depth_image" and rec["stored_dtype"] == "float16", name
+      meta = json.loads((folder / "dataset_metadata.json").read_text())
+      assert meta["policies"]["parkour_policy"]["sha256"] == student, f"{name}: not collected with the shipped student"
+      assert rec["metrics"]["samples"]["horizon"] == 400, name
     loop = rec["metrics"]["closed_loop"]
     assert theta == result["theta"] == loop["theta"] == best_row(loop["rows"])["theta"], name
     assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == paper.handover_max_speed, name
