@@ -207,11 +207,11 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   features = FeatureExtractor(kind, parkour=parkour, depth2ray=depth2ray, camera=env.depth_camera)
   # the path as the config gives it (the resolved one names this machine's folders), as the other policies'
   if is_theta_only_cell(path):  # theta from the cell's result.json, the weights from the cell it names
-    weights = os.path.normpath(Path(given) / os.path.relpath(predictor_weights(path), path))
-    record = {"path": given, "theta_file_sha256": file_sha256(path / "result.json"), "weights": weights,
-              "sha256": file_sha256(predictor_weights(path))}
+    weights = predictor_weights(path)
+    record = {"path": given, "theta_file_sha256": file_sha256(path / "result.json"),
+              "weights": os.path.normpath(Path(given) / os.path.relpath(weights, path)), "sha256": file_sha256(weights)}
   else:
-    record = {"path": str(Path(given) / "predictor.pt") if path.is_dir() else given, **_file_record(predictor_weights(path))}
+    record = {"path": str(Path(given) / "predictor.pt") if path.is_dir() else given, **_file_record(path)}
   record.update(theta=theta, input=kind)
   if trained != kind:
     record["trained_input"] = trained

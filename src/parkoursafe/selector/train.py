@@ -270,7 +270,7 @@ def predictor_weights(path) -> Path:
   path = Path(path)
   if not path.is_dir():
     return path
-  if (path / "predictor.pt").is_file() or not is_theta_only_cell(path):
+  if not is_theta_only_cell(path):
     return path / "predictor.pt"
   source = json.loads((path / THETA_CELL_FILE).read_text())["theta_source"]
   return Path(os.path.normpath(path / source["cell"])) / "predictor.pt"
