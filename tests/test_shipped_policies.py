@@ -252,7 +252,7 @@ def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deploy
         assert torch.equal(value, rec["state_dict"][key]), f"{name}: {key} differs from its source"
     else:
       assert rec["input"] == "depth_image" and rec["stored_dtype"] == "float16", name
-      meta = json.loads((folder / "dataset_metadata.json").read_text())
+      meta = json.loads((grid.parent / "depth_image_dataset_metadata.json").read_text())
       assert meta["policies"]["parkour_policy"]["sha256"] == student, f"{name}: not collected with the shipped student"
       assert rec["metrics"]["samples"]["horizon"] == 400, name
     loop = rec["metrics"]["closed_loop"]

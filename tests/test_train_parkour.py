@@ -239,15 +239,54 @@ def test_run_folders_record_their_phase_and_refuse_another_before_writing(small_
   assert not (tmp_path / "s").exists()
 
 
-def test_fast_teacher_config_is_the_teacher_with_faster_commands_and_moving_starts():
+FAST_KEYS = ("speed_range", "start_speed_range", "start_speed_fraction")
+
+
+def _parkour_speeds_removed(cfg: dict) -> dict:
+  for key in FAST_KEYS:
+    del cfg["env"]["parkour"][key]
+  return cfg
+
+
+def test_fast_teacher_config_is_the_shipped_teacher_with_faster_commands_and_moving_starts():
+  """The fast fine-tune changes the shipped teacher's commands and starts; the rest is its recipe, with the
+  pre-issue-28 defaults it trained on pinned as the student's config pins them."""
   from parkoursafe.config import load, to_dict
 
   cls = load_script().TrainParkourTeacherConfig
-  base = to_dict(load(cls, ROOT / "configs" / "train_parkour_teacher.yaml"))
+  shipped = to_dict(load(cls, ROOT / "assets" / "policies" / "parkour_teacher_clip48_cpu" / "config.yaml"))
   fast = to_dict(load(cls, ROOT / "configs" / "train_parkour_teacher_fast.yaml"))
   assert fast["env"]["parkour"]["speed_range"] == [0.8, 2.0]
   assert fast["env"]["parkour"]["start_speed_range"] == [0.0, 3.5]
   assert fast["env"]["parkour"]["start_speed_fraction"] == 0.33
-  for key in ("speed_range", "start_speed_range", "start_speed_fraction"):
-    del base["env"]["parkour"][key], fast["env"]["parkour"][key]
-  assert fast == base
+  student = to_dict(load(load_script().TrainParkourStudentConfig, ROOT / "configs" / "train_parkour_student.yaml"))
+  for section, key in [("parkour", "joint_reset_noise"), ("parkour", "random_initial_episode_length"),
+                       ("curriculum", "rule"), ("reward", "feet_edge_source"), ("reward", "lin_vel_z_off_flat"),
+                       ("reward", "orientation_off_flat")]:
+    assert fast["env"][section][key] == student["env"][section][key] != shipped["env"][section][key], key
+    del fast["env"][section][key], shipped["env"][section][key]
+  del fast["env"]["num_envs"], shipped["env"]["num_envs"], fast["train"]["save_interval"], shipped["train"]["save_interval"]
+  assert _parkour_speeds_removed(fast) == _parkour_speeds_removed(shipped)
+
+
+def test_fast_student_config_meets_the_fast_teachers_worlds():
+  """The fast student is the GPU student with the fast teacher's commands and starts, and its worlds are
+  the fast teacher's: only the camera, the world count and the student-only waypoint rule differ."""
+  from parkoursafe.config import load, to_dict
+
+  mod = load_script()
+  gpu = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / "train_parkour_student_gpu.yaml"))
+  fast = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / "train_parkour_student_fast.yaml"))
+  teacher = to_dict(load(mod.TrainParkourTeacherConfig, ROOT / "configs" / "train_parkour_teacher_fast.yaml"))
+  for key in FAST_KEYS:
+    assert fast["env"]["parkour"][key] == teacher["env"]["parkour"][key] != gpu["env"]["parkour"][key], key
+  assert _parkour_speeds_removed(dict(fast, env=dict(fast["env"], parkour=dict(fast["env"]["parkour"])))) == \
+    _parkour_speeds_removed(gpu)
+  s_env, t_env = fast["env"], teacher["env"]
+  for env in (s_env, t_env):
+    for key in ("depth", "obs", "num_envs"):
+      env.pop(key)
+    env["parkour"].pop("waypoint_pass")
+    env["terrain"]["terrain"].pop("gaps")  # not among the kinds either trains on
+  assert "gaps" not in t_env["terrain"]["kinds"]
+  assert s_env == t_env
