@@ -15,6 +15,7 @@ import pytest
 import torch
 import yaml
 
+from parkoursafe.rl.checkpoint import CheckpointError
 from parkoursafe.envs.avoid import AvoidEnv, AvoidEnvConfig, AvoidObsConfig, avoid_policy_observation
 from parkoursafe.envs.parkour import ParkourEnv, ParkourEnvConfig, ParkourObsConfig
 from parkoursafe.rl.models.student import (ParkourPolicy, StudentActor, StudentConfig, distillation_loss,
@@ -441,6 +442,47 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   assert res["student_checkpoint_sha256"] == sha and f"policy sha256 {sha[:12]}" in (run_dir / "eval.md").read_text()
   assert json.loads((run_dir / "eval.json").read_text())["student_checkpoint_sha256"] == sha  # the record holds it too
   assert "kind-and-level cells:" in (run_dir / "eval_by_level.md").read_text()
+
+  # --init-from: a new student whose depth encoder starts as an earlier student's (its float16 deployable copy,
+  # negated: as far from this seed's initial weights as the weights are large); after one iteration, in
+  # which the encoder alone learns, that encoder is still near its source and the backbone is the teacher's
+  data = torch.load(half, weights_only=True)
+  for k in data["student_state_dict"]:
+    if k.startswith("depth_encoder."):
+      data["student_state_dict"][k] *= -1
+  torch.save(data, tmp_path / "far.pt")
+  far = tmp_path / "far.pt"
+  warm = run(*common, "--teacher", teacher["run_dir"], "--name", "warm", "--iterations", 1, "--init-from", far)
+  assert warm["depth_encoder_from"] == {"path": str(far), "sha256": hashlib.sha256(far.read_bytes()).hexdigest()}
+  gap = lambda name, key: (torch.load(tmp_path / name / "model_1.pt", weights_only=True)["student_state_dict"][key]  # noqa: E731
+                           - data["student_state_dict"][key].float()).norm()
+  assert gap("warm", "depth_encoder.combine.0.weight") < 0.05 * gap("straight", "depth_encoder.combine.0.weight")
+  assert gap("warm", "depth_encoder.combine.0.weight") > 0  # and it learnt
+  it1 = torch.load(tmp_path / "warm" / "model_1.pt", weights_only=True)["student_state_dict"]
+  assert torch.equal(it1["mlp.0.weight"], teacher_sd["mlp.0.weight"])
+  with pytest.raises(ValueError, match="--init-from starts a new student"):
+    run(*common, "--resume", Path(warm["run_dir"]), "--iterations", 2, "--init-from", half)
+  with pytest.raises(CheckpointError):
+    run(*common, "--teacher", teacher["run_dir"], "--name", "not_a_student", "--iterations", 1,
+        "--init-from", Path(teacher["run_dir"]) / "model_1.pt")
+  assert not (tmp_path / "not_a_student").exists()
+
+
+def test_depth_encoder_warm_start_copies_only_the_encoder_and_checks_shapes():
+  cfg = StudentConfig(depth_height=16, depth_width=24, conv_channels=(4, 4, 4), gru_hidden=16)
+  torch.manual_seed(0)
+  src, dst = StudentActor(cfg), StudentActor(cfg)
+  before = {k: v.clone() for k, v in dst.state_dict().items()}
+  half = {k: v.half() for k, v in src.state_dict().items()}
+  dst.load_depth_encoder({"student_state_dict": half}, "src.pt")
+  for k, v in dst.state_dict().items():
+    if k.startswith("depth_encoder."):
+      assert v.dtype == torch.float32 and torch.equal(v, half[k].float()), k
+    else:
+      assert torch.equal(v, before[k]), f"{k} is not the depth encoder's"
+  other = StudentActor(StudentConfig(depth_height=16, depth_width=24, conv_channels=(4, 4, 4), gru_hidden=8))
+  with pytest.raises(CheckpointError, match=r"other.pt: its depth encoder does not fit .*gru"):
+    other.load_depth_encoder({"student_state_dict": src.state_dict()}, "other.pt")
 
 
 def test_student_needs_a_teacher_and_depth(configs, tmp_path):

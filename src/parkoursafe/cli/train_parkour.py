@@ -266,6 +266,12 @@ def train_student(args) -> dict:
   if not Path(teacher_path).exists():
     raise FileNotFoundError(f"--teacher {teacher_path}: not found")
   cfg = with_teacher_clip(cfg, args.config, teacher_path)
+  init = None
+  if args.init_from and not args.eval_only:
+    if args.resume:
+      raise ValueError("--init-from starts a new student from an earlier one's depth encoder; --resume continues a "
+                       "run: pass one")
+    init = load_student_checkpoint(args.init_from, map_location="cpu")  # fails here, before the folder is written
   run_dir = prepare_run_folder(args, "student", cfg, lambda p: with_teacher_clip(load_cfg(p), p, teacher_path),
                                allow_other=args.eval_only)
   if args.eval_only:
@@ -277,6 +283,8 @@ def train_student(args) -> dict:
   teacher_actor, teacher_info = load_teacher(teacher_path, env.get_observations(), device)
   runner = DistillRunner(env, teacher_actor, cfg.distill, log_dir=str(run_dir) if rank == 0 else None,
                          device=str(env.device), teacher_info=teacher_info)
+  if init is not None:  # the same weights on every rank: every rank reads the file
+    runner.actor.load_depth_encoder(init, args.init_from)
   runner.run_config = plain_config(cfg)  # saved in each checkpoint: a resume is checked against it
   write_run_folder(run_dir, "student", args.config, cfg, {"env.num_envs": args.num_envs})
   if ckpt is not None:
@@ -294,6 +302,8 @@ def train_student(args) -> dict:
     "checkpoint": str(summary.checkpoint), "exported": {k: str(v) for k, v in summary.exported.items()},
     "env_steps": runner.tot_steps, "stopped_by_signal": summary.stopped_by_signal,
   }
+  if init is not None:
+    result["depth_encoder_from"] = {"path": str(args.init_from), "sha256": file_sha256(args.init_from)}
   (run_dir / "last_run.json").write_text(json.dumps(result, indent=2))
   print(json.dumps(result), flush=True)
   if args.eval_episodes and not summary.stopped_by_signal:
@@ -512,7 +522,8 @@ def main(argv=None) -> dict:
   ap.add_argument("--teacher", default=None, help="student: the teacher run folder, checkpoint (model_*.pt) or "
                   "export (policy.pt with its config.yaml, e.g. assets/policies/parkour_teacher_clip48_cpu)")
   ap.add_argument("--init-from", default=None, help="teacher: start a new run from this teacher export's actor "
-                  "(policy.pt with its config.yaml); the critic is fitted alone first")
+                  "(policy.pt with its config.yaml); the critic is fitted alone first. student: start the depth "
+                  "encoder from this earlier student (a checkpoint or student.pt); the rest comes from --teacher")
   ap.add_argument("--teacher-latent", choices=("history", "priv"), default="history",
                   help="teacher --eval-only: the latent the actor acts on (history: the export as deployed; "
                   "priv: the privileged latent, to measure what the history encoder loses)")

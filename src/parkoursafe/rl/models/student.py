@@ -248,6 +248,23 @@ class StudentActor(nn.Module):
       dst.load_state_dict(dict(zip(dst_sd.keys(), (v.detach().clone() for v in src_sd.values()))))
 
 
+  # -- from an earlier student
+  def load_depth_encoder(self, data: dict, source: str) -> None:
+    """Copies the recurrent depth encoder (convolutions, combination MLP, GRU, head) of an earlier student's
+    checkpoint dict into this one: a warm start for distilling from a new teacher, whose own parts the
+    history encoder and backbone already hold. CheckpointError naming `source` when the shapes differ."""
+    from parkoursafe.rl.checkpoint import CheckpointError
+
+    prefix = "depth_encoder."
+    src = {k[len(prefix):]: v for k, v in data["student_state_dict"].items() if k.startswith(prefix)}
+    own = self.depth_encoder.state_dict()
+    bad = sorted(set(src) ^ set(own)) + [f"{k}: {tuple(src[k].shape)} vs {tuple(v.shape)}" for k, v in own.items()
+                                          if k in src and src[k].shape != v.shape]
+    if bad:
+      raise CheckpointError(f"{source}: its depth encoder does not fit this student's ({bad[:6]}): distil with "
+                            "the same distill.student depth settings")
+    self.depth_encoder.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in src.items()})
+
 def student_config_for_teacher(cfg: StudentConfig, teacher) -> StudentConfig:
   """`cfg` with the architecture of the teacher's parts it copies (history encoder, backbone, estimator) and
   the depth latent of the teacher's scan latent's size (the backbone reads one in the other's place)."""
