@@ -269,19 +269,20 @@ def test_fast_teacher_config_is_the_shipped_teacher_with_faster_commands_and_mov
   assert _parkour_speeds_removed(fast) == _parkour_speeds_removed(shipped)
 
 
-def test_fast_student_config_meets_the_fast_teachers_worlds():
-  """The fast student is the GPU student with the fast teacher's commands and starts, and its worlds are
-  the fast teacher's: only the camera, the world count and the student-only waypoint rule differ."""
+@pytest.mark.parametrize("name", ["train_parkour_student_fast.yaml", "train_parkour_student_fast_cpu.yaml"])
+def test_fast_student_config_meets_the_fast_teachers_worlds(name):
+  """A fast student is its base config's student with the fast teacher's commands and starts, and its worlds
+  are the fast teacher's: only the camera, the world count and the student-only waypoint rule differ."""
   from parkoursafe.config import load, to_dict
 
   mod = load_script()
-  gpu = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / "train_parkour_student_gpu.yaml"))
-  fast = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / "train_parkour_student_fast.yaml"))
+  fast = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / name))
+  gpu = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / yaml.safe_load((ROOT / "configs" / name).read_text())["base"]))
   teacher = to_dict(load(mod.TrainParkourTeacherConfig, ROOT / "configs" / "train_parkour_teacher_fast.yaml"))
   for key in FAST_KEYS:
     assert fast["env"]["parkour"][key] == teacher["env"]["parkour"][key] != gpu["env"]["parkour"][key], key
-  assert _parkour_speeds_removed(dict(fast, env=dict(fast["env"], parkour=dict(fast["env"]["parkour"])))) == \
-    _parkour_speeds_removed(gpu)
+  base_env = _parkour_speeds_removed(dict(fast, env=dict(fast["env"], parkour=dict(fast["env"]["parkour"]))))["env"]
+  assert base_env == _parkour_speeds_removed(gpu)["env"]
   s_env, t_env = fast["env"], teacher["env"]
   for env in (s_env, t_env):
     for key in ("depth", "obs", "num_envs"):
