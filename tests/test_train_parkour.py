@@ -4,6 +4,7 @@ policy drives evaluate_teacher."""
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -277,12 +278,12 @@ def test_fast_student_config_meets_the_fast_teachers_worlds(name):
 
   mod = load_script()
   fast = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / name))
-  gpu = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / yaml.safe_load((ROOT / "configs" / name).read_text())["base"]))
+  base_name = yaml.safe_load((ROOT / "configs" / name).read_text())["base"]
+  base = to_dict(load(mod.TrainParkourStudentConfig, ROOT / "configs" / base_name))
   teacher = to_dict(load(mod.TrainParkourTeacherConfig, ROOT / "configs" / "train_parkour_teacher_fast.yaml"))
   for key in FAST_KEYS:
-    assert fast["env"]["parkour"][key] == teacher["env"]["parkour"][key] != gpu["env"]["parkour"][key], key
-  base_env = _parkour_speeds_removed(dict(fast, env=dict(fast["env"], parkour=dict(fast["env"]["parkour"]))))["env"]
-  assert base_env == _parkour_speeds_removed(gpu)["env"]
+    assert fast["env"]["parkour"][key] == teacher["env"]["parkour"][key] != base["env"]["parkour"][key], key
+  assert _parkour_speeds_removed(copy.deepcopy(fast))["env"] == _parkour_speeds_removed(base)["env"]
   s_env, t_env = fast["env"], teacher["env"]
   for env in (s_env, t_env):
     for key in ("depth", "obs", "num_envs"):

@@ -80,6 +80,12 @@ def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
   return atomic_write(path, lambda f: torch.save(obj, f), tmp=path.with_name(path.name + ".tmp"))
 
 
+def float32_state(state: dict) -> dict:
+  """A state dict with its floating tensors in float32: weights stored at half precision (a shipped file
+  of half the size) load back into float32 parameters; integer buffers stay as they are."""
+  return {k: v.float() if v.is_floating_point() else v for k, v in state.items()}
+
+
 def read_checkpoint(path: str | os.PathLike, fmt: str, version: int, required: tuple[str, ...],
                     map_location: str | torch.device | None = None, format_hint: str = "",
                     version_hint: str = "") -> dict:

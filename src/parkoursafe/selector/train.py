@@ -33,7 +33,7 @@ import torch
 
 from parkoursafe.config import to_dict
 from parkoursafe.rl.runners import distributed
-from parkoursafe.rl.checkpoint import atomic_save
+from parkoursafe.rl.checkpoint import atomic_save, float32_state
 from parkoursafe.rl.runners.stop import signal_pending
 from parkoursafe.selector.config import Cell, TrainSelectorConfig
 from parkoursafe.selector.dataset import window_indices
@@ -295,7 +295,7 @@ def load_predictor(path, device="cpu"):
   pcfg = from_dict(PredictorConfig, data["predictor_config"], str(path))
   model = make_predictor(data["model"], data["history"], data["feature_dim"], pcfg).to(device)
   # weights stored at half precision (save_half_precision) go back into the float32 parameters
-  model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["state_dict"].items()})
+  model.load_state_dict(float32_state(data["state_dict"]))
   return model.eval(), float(data["theta"]), data
 
 

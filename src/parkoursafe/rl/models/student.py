@@ -42,7 +42,7 @@ import torch.nn as nn
 from tensordict import TensorDict
 
 from parkoursafe.config import bounded, choice, from_dict, to_dict
-from parkoursafe.rl.checkpoint import CheckpointError, find_latest_checkpoint, read_checkpoint
+from parkoursafe.rl.checkpoint import CheckpointError, find_latest_checkpoint, float32_state, read_checkpoint
 
 STUDENT_CHECKPOINT_FORMAT = "parkoursafe.depth_student"
 STUDENT_CHECKPOINT_VERSION = 2  # 2: Extreme Parkour's student (teacher's actor + recurrent depth encoder)
@@ -247,14 +247,11 @@ class StudentActor(nn.Module):
                          "distill.student's history / mlp / estimator settings to the teacher's")
       dst.load_state_dict(dict(zip(dst_sd.keys(), (v.detach().clone() for v in src_sd.values()))))
 
-
   # -- from an earlier student
   def load_depth_encoder(self, data: dict, source: str) -> None:
     """Copies the recurrent depth encoder (convolutions, combination MLP, GRU, head) of an earlier student's
     checkpoint dict into this one: a warm start for distilling from a new teacher, whose own parts the
     history encoder and backbone already hold. CheckpointError naming `source` when the shapes differ."""
-    from parkoursafe.rl.checkpoint import CheckpointError
-
     prefix = "depth_encoder."
     src = {k[len(prefix):]: v for k, v in data["student_state_dict"].items() if k.startswith(prefix)}
     own = self.depth_encoder.state_dict()
@@ -263,7 +260,8 @@ class StudentActor(nn.Module):
     if bad:
       raise CheckpointError(f"{source}: its depth encoder does not fit this student's ({bad[:6]}): distil with "
                             "the same distill.student depth settings")
-    self.depth_encoder.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in src.items()})
+    self.depth_encoder.load_state_dict(float32_state(src))
+
 
 def student_config_for_teacher(cfg: StudentConfig, teacher) -> StudentConfig:
   """`cfg` with the architecture of the teacher's parts it copies (history encoder, backbone, estimator) and
@@ -339,8 +337,7 @@ def save_deployable_student(src: str | os.PathLike, dst: str | os.PathLike, dtyp
 def student_from_checkpoint(data: dict, device=None) -> StudentActor:
   """The StudentActor of a checkpoint's dict, in float32 whatever dtype its weights are stored in."""
   actor = StudentActor(from_dict(StudentConfig, data["student_cfg"], "<student checkpoint>"))
-  state = {k: v.float() if v.is_floating_point() else v for k, v in data["student_state_dict"].items()}
-  actor.load_state_dict(state)
+  actor.load_state_dict(float32_state(data["student_state_dict"]))
   return actor.to(device).eval()
 
 
