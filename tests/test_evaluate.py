@@ -161,6 +161,9 @@ def test_method_names_and_checkpoint_paths():
   for bad in ("oracle/2.5", "oracle/-1m", "oracle/0m", "oracle/abcm", "oracle/infm"):
     with pytest.raises(ValueError, match="oracle/<d>m"):
       oracle_lookahead(bad)
+  assert oracle_lookahead("oracle_avoid") == math.inf and oracle_lookahead("oracle_avoid/2m") == 2.0
+  with pytest.raises(ValueError, match="oracle_avoid/<d>m"):
+    oracle_lookahead("oracle_avoid/2")
 
 
 def test_tables_show_unavailable_methods_and_the_paper(tmp_path):
@@ -187,6 +190,10 @@ def test_tables_show_unavailable_methods_and_the_paper(tmp_path):
   t1 = table1_markdown([r], ["parkour_only", "avoid_only"], label="a teacher and an avoid policy")
   assert "| Parkour Policy Only | **privileged**: parkour | 75.0 % [" in t1 and "System: a teacher and an avoid" in t1
   assert "| Avoid Policy Only | deployable | not available" in t1 and "- parkour: **privileged**, terrain" in t1
+  assert "avoid-first rule" not in t1
+  r.checkpoints["selector"] = {"input": "depth_latent", "driver": "avoid"}  # what build_method records for one
+  assert "`selector`: the avoid-first rule" in table1_markdown([r], ["parkour_only"])
+  del r.checkpoints["selector"]
   r.unavailable = {c: f"no selector predictor checkpoint at sel/{c.split('/')[1]}" for c in all_grid_cells()}
   t2 = table2_markdown(r, "paper_tracks")
   assert "| LSTM | 50 | not available (paper 95 %, 80.5) |" in t2

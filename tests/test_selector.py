@@ -15,8 +15,8 @@ from parkoursafe.selector import dataset as D
 from parkoursafe.selector.config import Cell, GridConfig, grid_cells, parse_cell
 from parkoursafe.selector.features import FeatureExtractor
 from parkoursafe.selector.predictors import LSTMPredictor, MLPPredictor, make_predictor
-from parkoursafe.selector.runtime import (HandoverGate, ReachAvoidSelector, WindowBuffer, blend_weight, box_tops,
-                                         hysteresis_rule)
+from parkoursafe.selector.runtime import (HandoverGate, ReachAvoidSelector, WindowBuffer, avoid_first_rule, blend_weight,
+                                         box_tops, hysteresis_rule)
 from parkoursafe.selector.train import choose_threshold
 
 
@@ -91,6 +91,34 @@ def test_padded_windows_and_failure_reward():
   assert w[4] == [4, 4, 4] and w[5] == [4, 4, 5]  # padded with episode 1's own first frame, never episode 0's
   tw = D.window_indices(torch.as_tensor(s.anchor), torch.as_tensor(s.first), 3)
   assert tw.tolist() == D.window_indices(s.anchor, s.first, 3).tolist()
+
+
+def test_survival_targets_by_hand():
+  """samples target "survival": every step the episode runs is worth 1, a missing step after a failure 0."""
+  from parkoursafe.selector.collector import SelectorData
+
+  done, failed, success, reward, fw, fs = rollout()
+  eps = D.segment_episodes(done, failed, success)
+  fe, ft = frames_of(eps, fw, fs)
+  data = SelectorData(meta={"config": {"driver": "avoid"}}, reward=reward.ravel(), ep_start=eps.ep_start,
+                      ep_length=eps.ep_length, ep_outcome=eps.ep_outcome, ep_val=np.zeros(3, bool),
+                      ep_obstacle_height=np.zeros(3), frame_ep=fe, frame_t=ft, features={})
+  s = data.samples(2, 3, 0.0, False, target="survival")
+  # episode 0 falls after step 6: t=2 and t=4 have 3 steps left (1), t=6 one step (1/3); all else 1
+  assert s.anchor.tolist() == [1, 2, 3, 5, 8, 9, 10, 11]
+  assert s.target.tolist() == pytest.approx([1.0, 1.0, 1.0 / 3.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+  assert s.fails.tolist() == [False, True, True, False, False, False, False, False]
+  assert data.driver == "avoid" and data.samples(2, 3, 0.0, False).target[0] == pytest.approx(4.0)
+  with pytest.raises(ValueError, match="target"):
+    data.samples(2, 3, target="return")
+
+
+def test_avoid_first_rule_by_hand():
+  r_hat = torch.tensor([0.9, 0.5, 0.3, 0.9])
+  latched = torch.tensor([False, False, False, True])
+  # theta 0.5: avoid iff r_hat > 0.5 -> world 0 avoid; 1 (at theta) and 2 parkour; 3 stays on parkour
+  assert avoid_first_rule(r_hat, 0.5, latched).tolist() == [False, True, True, True]
+  assert avoid_first_rule(r_hat, 0.2, latched).tolist() == [False, False, False, True]
 
 
 def test_window_samples_rejects_unsorted_frames():

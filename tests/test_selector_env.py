@@ -176,8 +176,35 @@ def test_collector_streams_are_the_env_steps_across_chunks(env, policy_files):
   np.testing.assert_array_equal(rollout.done, torch.stack(recording.dones, dim=1).numpy())
 
 
-def test_oracle_knows_the_next_obstacle(env, policy_files):
+def test_avoid_driving_steps_the_avoid_policy_and_keeps_the_student_latent(env, policy_files):
+  """collect.driver avoid: the executed action is the avoid policy's; the student acts on the same
+  observation, so the depth latent the collector records is the one the runtime would read."""
+  from parkoursafe.selector.collector import AvoidDriving
+
+  obs = env.reset()
+  everyone = torch.ones(N, dtype=torch.bool)
+  driving = AvoidDriving(ParkourPolicy.student(policy_files["student"]), AvoidPolicy(AVOID))
+  alone_student, alone_avoid = ParkourPolicy.student(policy_files["student"]), AvoidPolicy(AVOID)
+  for p in (driving, alone_student, alone_avoid):
+    p.reset(everyone)
+  for _ in range(3):
+    action = driving.act(obs)
+    alone_student.act(obs)
+    torch.testing.assert_close(action, alone_avoid.act(obs))
+    torch.testing.assert_close(driving.depth_latent, alone_student.depth_latent)  # (recurrent: it steps)
+  assert driving.depth_latent.abs().sum() > 0
+
+
+def reset_on_every_terrain(env, monkeypatch):
+  """env.reset() with world w on terrain w mod B (the bank's 2 levels x 2 variants: both box heights), not a
+  random draw that depends on how many resets the module's earlier tests made."""
+  monkeypatch.setattr(env, "_sample_terrains", lambda mask: torch.arange(env.num_envs, device=env.device) % len(env.bank))
   env.reset()
+  monkeypatch.undo()
+
+
+def test_oracle_knows_the_next_obstacle(env, policy_files, monkeypatch):
+  reset_on_every_terrain(env, monkeypatch)
   parkour = ParkourPolicy.student(policy_files["student"])
   oracle = OracleSelector(env, parkour, AvoidPolicy(AVOID), climbable_height=0.45)
   terrain = env.sim.world_terrain.numpy()
@@ -199,6 +226,68 @@ def test_oracle_knows_the_next_obstacle(env, policy_files):
     assert oracle.next_obstacle_feasible().tolist() == [True] * N
   finally:
     env.base_pos[:, 0] = saved
+
+
+def test_avoid_first_selector_latches_on_parkour_until_reset(env, policy_files):
+  """prefer="avoid": avoid while r_hat > theta; a world handed to parkour stays there, whatever r_hat does
+  next, until its episode ends."""
+  sel = make_selector(env, policy_files, theta=-math.inf)
+  sel.prefer = "avoid"
+  obs = env.reset()
+  everyone = torch.ones(N, dtype=torch.bool)
+  sel.reset(everyone)
+  sel.act(obs)
+  assert sel.active.tolist() == [1] * N  # r_hat > -inf everywhere: avoid
+  sel.theta = math.inf  # every r_hat at or below theta: every world handed to parkour
+  sel.act(obs)
+  assert sel.active.tolist() == [0] * N
+  sel.theta = -math.inf
+  sel.act(obs)
+  assert sel.active.tolist() == [0] * N, "a world handed to parkour stays there"
+  sel.reset(torch.tensor([True] + [False] * (N - 1)))
+  sel.act(obs)
+  assert sel.active.tolist() == [1] + [0] * (N - 1), "a reset world starts on avoid again, the others stay"
+  with pytest.raises(ValueError, match="prefer"):
+    PolicySelector(sel.parkour, sel.avoid, sel.predictor, 0.0, sel.features, sel.clock, prefer="fast")
+  with pytest.raises(ValueError, match="hysteresis"):
+    PolicySelector(sel.parkour, sel.avoid, sel.predictor, 0.0, sel.features, sel.clock, hysteresis=0.1, prefer="avoid")
+
+
+def test_avoid_first_oracle_takes_parkour_only_for_a_low_box(env, policy_files, monkeypatch):
+  """prefer="avoid": parkour exactly where the next box is low (under the ray fan), from `lookahead` m before
+  its near edge until `hand_back_after` m past its far edge; the tall box and the open track stay on avoid."""
+  reset_on_every_terrain(env, monkeypatch)
+  parkour = ParkourPolicy.student(policy_files["student"])
+  terrain = env.sim.world_terrain.numpy()
+  bank = env.bank
+  height = (bank.pos[terrain, :, 2] + bank.half[terrain, :, 2])[:, 0]
+  low = height <= 0.25
+  assert low.any() and (~low).any(), "both a low and a tall box must occur for this test to mean anything"
+  near = bank.pos[terrain, 0, 0] - bank.half[terrain, 0, 0]
+  far = bank.pos[terrain, 0, 0] + bank.half[terrain, 0, 0]
+
+  def decide(oracle, x):
+    saved = env.base_pos[:, 0].clone()
+    env.base_pos[:, 0] = torch.as_tensor(x, dtype=env.base_pos.dtype)
+    try:
+      return oracle.decide(None).tolist()
+    finally:
+      env.base_pos[:, 0] = saved
+
+  whole = OracleSelector(env, parkour, AvoidPolicy(AVOID), prefer="avoid", low_height=0.25, lookahead=math.inf)
+  assert decide(whole, np.zeros(N)) == low.tolist()
+  short = OracleSelector(env, parkour, AvoidPolicy(AVOID), prefer="avoid", low_height=0.25, lookahead=1.0)
+  assert decide(short, near - 1.05) == [False] * N  # the low box just out of sight
+  assert decide(short, near - 0.95) == low.tolist()
+  assert decide(short, far + 0.55) == low.tolist()  # hind legs still on it: 0.6 m by default
+  assert decide(short, far + 0.65) == [False] * N
+  keep = OracleSelector(env, parkour, AvoidPolicy(AVOID), prefer="avoid", low_height=0.25, lookahead=1.0,
+                        hand_back_after=math.inf)
+  assert decide(keep, far + 3.0) == low.tolist()
+  with pytest.raises(ValueError, match="prefer"):
+    OracleSelector(env, parkour, AvoidPolicy(AVOID), prefer="fast")
+  with pytest.raises(ValueError, match="low_height"):
+    OracleSelector(env, parkour, AvoidPolicy(AVOID), prefer="avoid", low_height=0.5, climbable_height=0.45)
 
 
 # ----------------------------------------------------------------------------- end to end through the script
@@ -238,7 +327,9 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   assert np.all(np.diff(data.frame_t)[np.diff(data.frame_ep) == 0] >= 1)
   r = out["results"][0]
   assert r["status"] == "done" and r["epochs"] == 2 and math.isfinite(r["val_mse"]) and math.isfinite(r["theta"])
-  assert r["samples"] == {"horizon": 10, "failure_reward": cfg["samples"]["failure_reward"], "pad_start": True}
+  assert r["samples"] == {"horizon": 10, "failure_reward": cfg["samples"]["failure_reward"], "pad_start": True,
+                          "target": "reward"}
+  assert r["driver"] == "parkour"
   cell = run / "cells" / "lstm_n3_depth_latent"
   for f in ("checkpoint.pt", "predictor.pt", "result.json"):
     assert (cell / f).is_file(), f

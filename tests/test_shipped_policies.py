@@ -262,3 +262,37 @@ def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deploy
     assert used["parkour"]["sha256"] == file_sha256(ROOT / paper.checkpoints.parkour), f"{name}: not the shipped student"
     assert used["avoid"]["rays"].startswith("depth2ray"), name
     assert used["selector"]["input"] in ("depth_image", "depth_latent"), f"{name}: switched on privileged rays"
+
+
+def test_avoid_first_selector_was_collected_by_the_avoid_policy_and_closed_in_its_own_system():
+  """assets/policies/selector_avoid_first (paper_deployable_avoid_first.yaml): a predictor of the avoid policy's
+  survival, trained on data the shipped avoid policy drove while the shipped student acted beside it, with the
+  best theta of a closed loop run in the avoid-first system itself (no gate) on mixed_val; the runtime reads
+  its record as the avoid-first rule."""
+  import json
+
+  from parkoursafe.config import load
+  from parkoursafe.eval.closed_loop import best_row
+  from parkoursafe.eval.config import load_eval_config
+  from parkoursafe.rl.checkpoint import file_sha256
+  from parkoursafe.selector.config import TrainSelectorConfig
+  from parkoursafe.selector.runtime import predictor_driver
+
+  cfg = load_eval_config(ROOT / "configs" / "eval" / "paper_deployable_avoid_first.yaml")
+  assert cfg.handover_max_speed is None and cfg.selector_theta is None
+  folder = ROOT / cfg.checkpoints.selector
+  _, theta, rec = load_predictor(folder)  # a theta-only cell: checks its source's sha256
+  assert predictor_driver(rec) == "avoid" and rec["input"] == "depth_latent"
+  train = load(TrainSelectorConfig, ROOT / "configs" / "train_selector_avoid_first.yaml")
+  assert train.collect.driver == "avoid" and train.samples.target == "survival"
+  assert rec["metrics"]["samples"] == {"horizon": train.samples.horizon, "failure_reward": 0.0, "pad_start": True,
+                                       "target": "survival"}
+  loop = rec["metrics"]["closed_loop"]
+  assert theta == loop["theta"] == best_row(loop["rows"])["theta"]
+  assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] is None
+  assert loop["eval_config"].endswith("paper_deployable_avoid_first.yaml")
+  meta = json.loads((folder.parent / "dataset_metadata.json").read_text())
+  assert meta["config"]["driver"] == "avoid"
+  assert meta["policies"]["parkour_policy"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.parkour)
+  assert meta["policies"]["avoid_policy"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.avoid)
+  assert loop["checkpoints"]["parkour"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.parkour)

@@ -37,7 +37,7 @@ def parse_args(argv=None):
                   help="comma-separated suite names (configs/eval/suites/<name>.yaml) or paths")
   ap.add_argument("--methods", default=None,
                   help="comma-separated: parkour_only, avoid_only, selector, oracle, oracle/<d>m (sees d m ahead), "
-                       "reach_avoid, selector/<cell>, "
+                       "oracle_avoid, oracle_avoid/<d>m (avoid first, parkour only for low boxes), reach_avoid, selector/<cell>, "
                        "or the sets table1, baselines, table2 (default: the config's methods, plus the grid if table2)")
   ap.add_argument("--episodes", type=positive_int, default=None, help="episodes per method and suite (default: by device)")
   ap.add_argument("--device", default=None, help="cpu | cuda | cuda:N | auto (default: the config's)")

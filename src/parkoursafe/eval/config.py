@@ -111,6 +111,9 @@ class EvalConfig:
   # Table I "ours": act on this theta instead of the one trained with the predictor (null: the trained one);
   # for sweeping theta in closed loop on validation tracks
   selector_theta: float | None = None
+  # "oracle_avoid": metres past a low box's far edge at which the avoid policy takes the robot back from the
+  # parkour policy that climbed it (null: never, the parkour policy keeps it to the goal)
+  oracle_avoid_hand_back_m: float | None = bounded(0.6, 0.0, None)
   videos: VideoConfig = dataclasses.field(default_factory=VideoConfig)
 
 

@@ -159,9 +159,11 @@ def handover_gate(env, max_speed: float | None):
 
 def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env,
                  handover_max_speed: float | None = None, selector_theta: float | None = None,
-                 blend_steps: int = 0, selector_rays: str = "privileged") -> NavigationMethod:
+                 blend_steps: int = 0, selector_rays: str = "privileged",
+                 oracle_hand_back: float | None = 0.6) -> NavigationMethod:
   """A method by name: parkour_only, avoid_only, selector (Table I "ours"), oracle (or oracle/<d>m: it sees
-  only d m ahead), reach_avoid, or a Table II cell ``selector/<model>_n<n>_<input>``. Raises
+  only d m ahead), oracle_avoid (or oracle_avoid/<d>m: avoid first, parkour only for a low box, handed back
+  `oracle_hand_back` m past it, None: never), reach_avoid, or a Table II cell ``selector/<model>_n<n>_<input>``. Raises
   MethodUnavailable. `handover_max_speed` (m/s) gates every switching method's avoid -> parkour hand-over
   (`HandoverGate`); `selector_theta` replaces the trained theta of "selector" (the grid cells keep theirs);
   `blend_steps` blends the actions after a switch (`SwitchingRuntime`); `selector_rays` "depth2ray" feeds a
@@ -175,15 +177,17 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   lookahead = oracle_lookahead(name)
   if name not in ("selector", "reach_avoid") and lookahead is None and not name.startswith("selector/"):
     raise ValueError(f"unknown method {name!r}: use parkour_only, avoid_only, selector, oracle, oracle/<d>m, "
-                     f"reach_avoid or selector/<model>_n<n>_<input>")
+                     f"oracle_avoid, oracle_avoid/<d>m, reach_avoid or selector/<model>_n<n>_<input>")
   parkour, avoid = policies.get("parkour"), policies.get("avoid")
   from parkoursafe.selector import runtime
   from parkoursafe.selector.features import FeatureExtractor, RefreshClock
 
   gate = handover_gate(env, handover_max_speed)
   if lookahead is not None:
+    prefer = "avoid" if name.split("/")[0] == "oracle_avoid" else "parkour"
+    hand_back = math.inf if oracle_hand_back is None else float(oracle_hand_back)
     return runtime.OracleSelector(env, parkour, avoid, lookahead=lookahead, name=name, gate=gate,
-                                  blend_steps=blend_steps)
+                                  blend_steps=blend_steps, prefer=prefer, hand_back_after=hand_back)
   if name == "reach_avoid":  # its distance check reads the rays the avoid policy acts on
     rays = FeatureExtractor("ray")
     if policies.avoid_rays == "depth2ray":
@@ -196,6 +200,7 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   from parkoursafe.selector.train import is_theta_only_cell, load_predictor, predictor_weights
 
   predictor, theta, record = load_predictor(path, device=env.device)
+  predictor_record = record
   trained = kind = record["input"]
   if kind == "depth_latent" and not getattr(parkour, "is_student", False):
     raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
@@ -221,26 +226,30 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
     record.update(theta=float(selector_theta), theta_trained=theta)
     theta = float(selector_theta)
   policies.records[name] = record
+  prefer = runtime.predictor_driver(predictor_record)
+  if prefer != "parkour":
+    record["driver"] = prefer
   return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name, gate=gate,
-                                blend_steps=blend_steps)
+                                blend_steps=blend_steps, prefer=prefer)
 
 
 def oracle_lookahead(name: str) -> float | None:
   """The oracle's lookahead in m: "oracle" sees the whole track (it switches at once when the next box is too
   tall), "oracle/<d>m" only d m ahead, so it hands over to avoid d m before the box's near edge (a sweep of
-  the room the avoid policy needs); None for every other method name."""
-  if name == "oracle":
-    return math.inf
-  if not name.startswith("oracle/"):
+  the room the avoid policy needs); the same for "oracle_avoid" (d m before a low box it hands over to
+  parkour); None for every other method name."""
+  head, _, text = name.partition("/")
+  if head not in ("oracle", "oracle_avoid"):
     return None
-  text = name[len("oracle/"):]
+  if name == head:
+    return math.inf
   try:
     d = float(text[:-1]) if text.endswith("m") else math.nan
   except ValueError:
     d = math.nan
   if not (math.isfinite(d) and d > 0):
-    raise ValueError(f"method {name!r}: the oracle's lookahead must read oracle/<d>m with d > 0 metres, "
-                     f"e.g. oracle/2.5m")
+    raise ValueError(f"method {name!r}: the oracle's lookahead must read {head}/<d>m with d > 0 metres, "
+                     f"e.g. {head}/2.5m")
   return d
 
 

@@ -342,7 +342,7 @@ def evaluate_suite(cfg: EvalConfig, suite: SuiteConfig, methods: list[str], epis
   for name in methods:
     try:
       method = build_method(name, policies, cfg.checkpoints, env, cfg.handover_max_speed, cfg.selector_theta,
-                             cfg.handover_blend_steps, cfg.selector_rays)
+                             cfg.handover_blend_steps, cfg.selector_rays, cfg.oracle_avoid_hand_back_m)
     except MethodUnavailable as e:
       result.unavailable[name] = str(e)
       log(f"[{suite.name}] {name}: NOT AVAILABLE: {e}")

@@ -37,7 +37,8 @@ PAPER_TABLE2 = {
 }
 METHOD_LABELS = {"selector": "Ours (selector)", "parkour_only": "Parkour Policy Only",
                  "avoid_only": "Avoid Policy Only",
-                 "oracle": "Oracle selector (knows feasibility)", "reach_avoid": "Reach-avoid value switch"}
+                 "oracle": "Oracle selector (knows feasibility)",
+                 "oracle_avoid": "Avoid-first oracle (parkour only for low boxes)", "reach_avoid": "Reach-avoid value switch"}
 INPUT_LABELS = {"depth_latent": "Depth Latent", "ray": "2D Ray", "depth_image": "Depth Image"}
 PAPER_NOTE = ("The paper's times are in its own unit over tracks whose length it does not state (Isaac Gym); "
               "ours are seconds of simulated time to reach the goal 8 m ahead, so compare the ordering, "
@@ -125,7 +126,7 @@ def method_inputs(name: str, records: dict) -> tuple[bool | None, list[tuple[str
     if kind not in SELECTOR_INPUTS:
       return None, parts
     parts.append(("selector", *SELECTOR_INPUTS[kind]))
-  elif name == "oracle" or name.startswith("oracle/"):
+  elif name.split("/")[0] in ("oracle", "oracle_avoid"):
     parts.append(("switch", False, "every box's position and height (privileged)"))
   elif name == "reach_avoid":
     parts.append(("switch", comp["avoid"][0], "the avoid policy's rays"))
@@ -160,6 +161,16 @@ def inputs_legend(results: list[SuiteResult]) -> list[str]:
   return lines + [""]
 
 
+def avoid_first_note(results: list[SuiteResult]) -> list[str]:
+  """A line naming the selectors that predict the avoid policy's future (the avoid-first rule), if any."""
+  names = sorted({n for r in results for n, rec in r.checkpoints.items() if rec.get("driver") == "avoid"})
+  if not names:
+    return []
+  return [f"{', '.join(f'`{n}`' for n in names)}: the avoid-first rule: avoid while the avoid policy's predicted "
+          "future is above theta, then the parkour policy to the episode's end (a predictor trained on the avoid "
+          "policy's rollouts, `collect.driver: avoid`)."]
+
+
 def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: str = "privileged",
                     handover_max_speed: float | None = None, selector_theta: float | None = None,
                     blend_steps: int = 0, label: str = "") -> str:
@@ -174,6 +185,7 @@ def table1_markdown(results: list[SuiteResult], methods: list[str], avoid_rays: 
              if selector_theta is not None else []),
            *([f"After a switch the executed action moves to the new policy's over {blend_steps} steps "
               f"(`handover_blend_steps`)."] if blend_steps else []),
+           *avoid_first_note(results),
            PAPER_NOTE, ""]
   head = ("| Method | Inputs | Success rate | Avg. completion time (s) | Collision rate | Episode cost (Eq. 16) | "
           "Time in parkour | Switches / episode | Episodes | Paper success | Paper time |")

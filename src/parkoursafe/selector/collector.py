@@ -51,6 +51,26 @@ class Rollout:
   features: dict[str, np.ndarray]  # kind -> (F, dim) float32
 
 
+class AvoidDriving:
+  """The avoid policy drives; the parkour policy acts on every observation too (its action is dropped), so
+  its depth latent and recurrent state are those the runtime would have. ParkourPolicy interface."""
+
+  def __init__(self, parkour, avoid):
+    self.parkour, self.avoid = parkour, avoid
+
+  @property
+  def depth_latent(self):
+    return self.parkour.depth_latent
+
+  def reset(self, mask: torch.Tensor) -> None:
+    self.parkour.reset(mask)
+    self.avoid.reset(mask)
+
+  def act(self, obs) -> torch.Tensor:
+    self.parkour.act(obs)
+    return self.avoid.act(obs)
+
+
 class SelectorCollector:
   """Rolls `parkour` (act/reset, ParkourPolicy interface) on `env` and records the selector streams."""
 
@@ -243,9 +263,19 @@ class SelectorData:
   frame_t: np.ndarray
   features: dict[str, np.ndarray]
 
-  def samples(self, n: int, m: int, failure_reward: float = 0.0, pad_start: bool = True) -> D.Samples:
-    return D.window_samples(self.frame_ep, self.frame_t, self.reward, self.ep_start, self.ep_length, self.ep_outcome,
+  def samples(self, n: int, m: int, failure_reward: float = 0.0, pad_start: bool = True,
+              target: str = "reward") -> D.Samples:
+    """Eq. 19 windows; target "survival" replaces every recorded reward by 1 (see SamplesConfig)."""
+    if target not in ("reward", "survival"):
+      raise ValueError(f"samples target must be 'reward' or 'survival', got {target!r}")
+    reward = self.reward if target == "reward" else np.ones_like(self.reward)
+    return D.window_samples(self.frame_ep, self.frame_t, reward, self.ep_start, self.ep_length, self.ep_outcome,
                             n, m, failure_reward, pad_start)
+
+  @property
+  def driver(self) -> str:
+    """The policy that drove the rollouts ("parkour" for datasets from before the option existed)."""
+    return (self.meta.get("config") or {}).get("driver", "parkour")
 
 
 def load_dataset(folder: str | os.PathLike) -> SelectorData:
@@ -345,14 +375,24 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
   extractors = {k: FeatureExtractor(k, parkour=parkour if k == "depth_latent" else None, depth2ray=depth2ray,
                                     camera=env.depth_camera) for k in cfg.inputs}
   clock = RefreshClock(env, cfg.refresh_every)
-  collector = SelectorCollector(env, parkour, extractors, clock, cfg.chunk_steps)
+  driver = parkour
+  if cfg.driver == "avoid":
+    from parkoursafe.rl.models.policies import AvoidPolicy
+
+    if not cfg.env.obs.use_rays:
+      raise ValueError("collect.driver avoid needs collect.env.obs.use_rays: true (the avoid policy's observation)")
+    avoid = AvoidPolicy(resources.resolve(cfg.avoid_policy), device=env.device)
+    avoid.check_fits(env.get_observations(), env.num_actions)
+    driver = AvoidDriving(parkour, avoid)
+  collector = SelectorCollector(env, driver, extractors, clock, cfg.chunk_steps)
 
   def progress(done, total):
     log(f"collect: {done}/{total} steps x {env.num_envs} worlds ({time.monotonic() - t0:.0f} s)")
 
   rollout = collector.run(cfg.steps, progress)
   files = {"parkour_policy": str(resolve_policy_file(cfg.parkour_policy)),
-           "depth2ray": str(resolve_policy_file(cfg.depth2ray)) if cfg.depth2ray else None}
+           "depth2ray": str(resolve_policy_file(cfg.depth2ray)) if cfg.depth2ray else None,
+           "avoid_policy": str(resources.resolve(cfg.avoid_policy)) if cfg.driver == "avoid" else None}
   meta = collection_metadata(cfg, seed, files, time.monotonic() - t0)
   meta["refresh_every"] = clock.refresh_every
   meta["device"] = str(env.device)

@@ -31,6 +31,10 @@ def _mixed_obstacle_env() -> ParkourEnvConfig:
 class CollectConfig:
   env: ParkourEnvConfig = dataclasses.field(default_factory=_mixed_obstacle_env)
   parkour_policy: str = ""  # student run folder / checkpoint (or a teacher TorchScript export: no depth latent)
+  # the policy that drives the rollouts, whose future the predictor learns: "parkour" (the paper's Eq. 19), or
+  # "avoid" for the avoid-first switch (the parkour policy still acts alongside for its depth latent)
+  driver: str = choice("parkour", ("parkour", "avoid"))
+  avoid_policy: str = "assets/policies/avoid/policy.pt"  # with driver avoid: acts on the simulator's ray fan
   teacher_groups: tuple[str, ...] = ("proprio", "scan", "priv", "history")  # input of a teacher export
   depth2ray: str = ""  # Depth2Ray checkpoint, needed for the depth_image input
   inputs: tuple[str, ...] = INPUTS  # features recorded at every new frame
@@ -51,6 +55,9 @@ class SamplesConfig:
   horizon: int = bounded(100, 1, 100000)  # m: the target is the mean of the next m rewards (paper: 100)
   failure_reward: float = 0.0  # reward of the steps missing after a failure (the parkour reward's floor)
   pad_start: bool = True  # early-episode windows padded with the first frame (what the runtime sees)
+  # "reward": the mean of the next m rewards (Eq. 19); "survival": of a reward of 1 per step the episode
+  # still runs (failure_reward after a failure), i.e. the share of the next m steps the driver survives
+  target: str = choice("reward", ("reward", "survival"))
 
 
 @dataclasses.dataclass(frozen=True)

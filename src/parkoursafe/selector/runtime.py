@@ -13,10 +13,19 @@ results/archive/cpu_teacher_clip48_handover/). No host<->device sync in `act`.
                       windows are), r_hat = predictor(window), parkour iff r_hat > theta. Optional
                       hysteresis h (off by default, the paper's rule): a world on parkour switches to avoid
                       only when r_hat <= theta - h, one on avoid back only when r_hat > theta + h; the first
-                      decision of an episode uses the plain rule.
+                      decision of an episode uses the plain rule. With prefer="avoid" (a predictor of the
+                      avoid policy's future, trained on its rollouts: collect.driver avoid) the rule reads
+                      avoid iff r_hat > theta, and a world handed to parkour stays there until its episode
+                      ends (the latch: the avoid policy stalls short of the goal when handed a slow robot,
+                      results/archive/avoid_first_oracle/).
   OracleSelector      knows the terrain: parkour unless the next obstacle ahead of the robot (the nearest
                       active box whose far end is ahead, within `lookahead`) rises more than
                       `climbable_height` above the start surface. Gaps are not judged (no box to measure).
+                      With prefer="avoid" the default flips: avoid, unless that box is one the avoid policy's
+                      horizontal ray fan cannot see (its top at most `low_height` above the start surface),
+                      which only the parkour policy crosses; `hand_back_after` m past its far edge the avoid
+                      policy takes the robot back (inf: never). Where the avoid policy is the faster one,
+                      this is the switch that spends the least time on the slow policy.
   ReachAvoidSelector  ABS-style, analytic: the reach-avoid value V = (closest ray distance within the
                       frontal cone +-cone_deg) - safe_distance, from the 2-D ray fan; V < 0 (an obstacle
                       closer than safe_distance ahead: a collision is imminent for a policy running straight
@@ -173,12 +182,18 @@ class PolicySelector(SwitchingRuntime):
 
   def __init__(self, parkour, avoid, predictor, theta: float, features: FeatureExtractor, clock: RefreshClock,
                hysteresis: float = 0.0, name: str | None = None, gate: HandoverGate | None = None,
-               blend_steps: int = 0):
+               blend_steps: int = 0, prefer: str = "parkour"):
     super().__init__(parkour, avoid, name, gate, blend_steps)
     self.predictor = predictor.eval()
     self.theta, self.hysteresis = float(theta), float(hysteresis)
     if not math.isfinite(self.theta) and self.hysteresis > 0:
       raise ValueError("hysteresis needs a finite theta")
+    if prefer not in ("parkour", "avoid"):
+      raise ValueError(f"selector prefer must be 'parkour' or 'avoid', got {prefer!r}")
+    if prefer == "avoid" and self.hysteresis > 0:
+      raise ValueError("the avoid-first rule latches on parkour; it takes no hysteresis")
+    self.prefer = prefer
+    self.latched: torch.Tensor | None = None  # (N,) bool: avoid-first worlds handed to parkour this episode
     self.features, self.clock = features, clock
     self.window: WindowBuffer | None = None
     self.r_hat: torch.Tensor | None = None
@@ -193,7 +208,8 @@ class PolicySelector(SwitchingRuntime):
     features = FeatureExtractor(record["input"], parkour=parkour if record["input"] == "depth_latent" else None,
                                 depth2ray=depth2ray, camera=getattr(env, "depth_camera", None))
     return cls(parkour, avoid, predictor, theta, features, RefreshClock(env), hysteresis,
-               name or f"selector_{record['model']}_n{record['history']}_{record['input']}", gate, blend_steps)
+               name or f"selector_{record['model']}_n{record['history']}_{record['input']}", gate, blend_steps,
+               prefer=predictor_driver(record))
 
   def _lazy(self, x: torch.Tensor) -> None:
     if self.window is None:
@@ -204,13 +220,34 @@ class PolicySelector(SwitchingRuntime):
   def _on_reset(self, mask: torch.Tensor) -> None:
     if self.window is not None:
       self.window.reset(mask)
+    if self.latched is not None:
+      self.latched = self.latched & ~mask
 
   def decide(self, obs: TensorDict) -> torch.Tensor:
     x = self.features(obs)
     self._lazy(x)
     self.window.push(x, self.clock.advance(self._fresh))  # a reset world's first frame is always new
     self.r_hat = self.predictor(self.window.ordered())
+    if self.prefer == "avoid":
+      return self._avoid_first()
     return hysteresis_rule(self.r_hat, self.theta, self.hysteresis, self.active == PARKOUR, self._fresh)
+
+  def _avoid_first(self) -> torch.Tensor:
+    if self.latched is None:
+      self.latched = torch.zeros_like(self._fresh)
+    self.latched = avoid_first_rule(self.r_hat, self.theta, self.latched & ~self._fresh)
+    return self.latched
+
+
+def avoid_first_rule(r_hat_avoid: torch.Tensor, theta: float, latched: torch.Tensor) -> torch.Tensor:
+  """(N,) use_parkour of the avoid-first switch: parkour once the avoid policy's predicted future falls to
+  theta or below, and from then on (latched) until the episode ends."""
+  return latched | (r_hat_avoid <= theta)
+
+
+def predictor_driver(record: dict) -> str:
+  """Whose future a saved predictor predicts ("parkour" unless its training record says "avoid")."""
+  return (record.get("metrics") or {}).get("driver", "parkour")
 
 
 def box_tops(quat: torch.Tensor, pos: torch.Tensor, half: torch.Tensor) -> torch.Tensor:
@@ -237,12 +274,21 @@ class OracleSelector(SwitchingRuntime):
   name = "oracle"
 
   def __init__(self, env, parkour, avoid, climbable_height: float = 0.45, lookahead: float = 100.0,
-               name: str | None = None, gate: HandoverGate | None = None, blend_steps: int = 0):
+               name: str | None = None, gate: HandoverGate | None = None, blend_steps: int = 0,
+               prefer: str = "parkour", low_height: float = 0.25, hand_back_after: float = 0.6):
     super().__init__(parkour, avoid, name, gate, blend_steps)
+    if prefer not in ("parkour", "avoid"):
+      raise ValueError(f"oracle prefer must be 'parkour' or 'avoid', got {prefer!r}")
+    if not 0 < low_height <= climbable_height:
+      raise ValueError(f"oracle low_height must lie in (0, climbable_height={climbable_height}], got {low_height}")
+    if not hand_back_after >= 0:  # inf: the parkour policy keeps the robot to the goal
+      raise ValueError(f"oracle hand_back_after must be >= 0 m (inf: never), got {hand_back_after}")
     self.env, self.climbable_height, self.lookahead = env, float(climbable_height), float(lookahead)
+    self.prefer, self.low_height, self.hand_back_after = prefer, float(low_height), float(hand_back_after)
     bank = env.bank.to_torch(env.device)
     tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
     self.infeasible = bank["active"] & (tops > self.climbable_height)  # (B, K)
+    self.low = bank["active"] & (tops <= self.low_height)  # (B, K): under the avoid policy's ray fan
     self.active_box = bank["active"]
     self.x_start = bank["pos"][..., 0] - bank["half"][..., 0]
     self.x_end = bank["pos"][..., 0] + bank["half"][..., 0]
@@ -255,8 +301,18 @@ class OracleSelector(SwitchingRuntime):
     bad = self.infeasible[terrain].gather(1, nearest[:, None]).squeeze(1)
     return ~((gap < self.lookahead) & bad)
 
+  def next_obstacle_low(self) -> torch.Tensor:
+    """(N,) bool: the nearest box ahead lies within lookahead and is low (top <= low_height). A box counts as
+    ahead until the base is `hand_back_after` m past its far edge (the hind legs are still on it before;
+    inf: to the end of the track)."""
+    terrain = self.env.sim.world_terrain
+    gap, nearest = next_box_gap(self.x_start[terrain], self.x_end[terrain] + self.hand_back_after,
+                                self.active_box[terrain], self.env.base_pos[:, 0])
+    low = self.low[terrain].gather(1, nearest[:, None]).squeeze(1)
+    return (gap < self.lookahead) & low
+
   def decide(self, obs: TensorDict) -> torch.Tensor:
-    return self.next_obstacle_feasible()
+    return self.next_obstacle_low() if self.prefer == "avoid" else self.next_obstacle_feasible()
 
 
 class ReachAvoidSelector(SwitchingRuntime):

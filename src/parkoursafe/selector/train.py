@@ -85,7 +85,7 @@ class CellData:
     if cell.input not in data.features:
       raise KeyError(f"the dataset has no input {cell.input!r}; it holds {sorted(data.features)}")
     sc = cfg.samples
-    s = data.samples(cell.n, sc.horizon, sc.failure_reward, sc.pad_start)
+    s = data.samples(cell.n, sc.horizon, sc.failure_reward, sc.pad_start, sc.target)
     val = data.ep_val[s.episode]
     self.n = cell.n
     self.frames = torch.from_numpy(data.features[cell.input]).to(device)
@@ -215,6 +215,8 @@ def train_cell(cell: Cell, data, cfg: TrainSelectorConfig, out_dir: Path, device
             "train_samples": n_train, "val_samples": int(len(pred)), **choice,
             # what r_hat means: the mean of the next `horizon` rewards (failure_reward after a fall)
             "samples": to_dict(cfg.samples),
+            # whose future r_hat predicts: the switch runs that policy iff r_hat > theta (runtime.PolicySelector)
+            "driver": getattr(data, "driver", "parkour"),
             # r_hat at the quantiles 0, 0.01, ..., 1 of the validation steps: candidate thetas in closed loop
             "val_prediction_quantiles": [float(v) for v in np.quantile(pred, np.linspace(0.0, 1.0, 101))]}
   save_predictor(out_dir / "predictor.pt", model, cell, cfg.predictor, choice["theta"], result)

@@ -1,0 +1,14 @@
+# The fully deployable system with the avoid-first selector (configs/train_selector_avoid_first.yaml): the
+# avoid policy on Depth2Ray's rays runs until the selector, reading the depth student's latent, predicts
+# that its future is short (a box under its ray fan); then the depth student takes the robot, at whatever
+# speed it runs, and keeps it to the goal. No hand-over gate: the student is handed a running robot
+# (results/archive/avoid_first_oracle/README.md measures that it copes, and that the gate strands it).
+#   python scripts/evaluate.py --config configs/eval/paper_deployable_avoid_first.yaml
+base: paper_deployable.yaml
+label: "depth student + avoid-first selector on the student's depth latent + avoid policy on Depth2Ray rays (all deployable)"
+handover_max_speed: null
+selector_theta: null
+checkpoints:
+  # the LSTM n = 10 cell on theta 0.54, chosen in closed loop on 256 mixed_val episodes (a theta-only cell of
+  # the trained one)
+  selector: assets/policies/selector_avoid_first/lstm_n10_depth_latent_theta054
