@@ -200,7 +200,7 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   from parkoursafe.selector.train import is_theta_only_cell, load_predictor, predictor_weights
 
   predictor, theta, record = load_predictor(path, device=env.device)
-  predictor_record = record
+  prefer = runtime.predictor_driver(record)
   trained = kind = record["input"]
   if kind == "depth_latent" and not getattr(parkour, "is_student", False):
     raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
@@ -225,10 +225,9 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
       raise ValueError(f"selector_theta must be finite, got {selector_theta}")
     record.update(theta=float(selector_theta), theta_trained=theta)
     theta = float(selector_theta)
-  policies.records[name] = record
-  prefer = runtime.predictor_driver(predictor_record)
   if prefer != "parkour":
     record["driver"] = prefer
+  policies.records[name] = record
   return runtime.PolicySelector(parkour, avoid, predictor, theta, features, RefreshClock(env), name=name, gate=gate,
                                 blend_steps=blend_steps, prefer=prefer)
 

@@ -47,6 +47,13 @@ from tensordict import TensorDict
 from parkoursafe.selector.features import FeatureExtractor, RefreshClock
 
 PARKOUR, AVOID = 0, 1
+PREFERENCES = ("parkour", "avoid")  # the policy a switch runs by default
+
+
+def check_prefer(prefer: str, who: str) -> str:
+  if prefer not in PREFERENCES:
+    raise ValueError(f"{who} prefer must be one of {PREFERENCES}, got {prefer!r}")
+  return prefer
 
 
 class WindowBuffer:
@@ -188,11 +195,9 @@ class PolicySelector(SwitchingRuntime):
     self.theta, self.hysteresis = float(theta), float(hysteresis)
     if not math.isfinite(self.theta) and self.hysteresis > 0:
       raise ValueError("hysteresis needs a finite theta")
-    if prefer not in ("parkour", "avoid"):
-      raise ValueError(f"selector prefer must be 'parkour' or 'avoid', got {prefer!r}")
+    self.prefer = check_prefer(prefer, "selector")
     if prefer == "avoid" and self.hysteresis > 0:
       raise ValueError("the avoid-first rule latches on parkour; it takes no hysteresis")
-    self.prefer = prefer
     self.latched: torch.Tensor | None = None  # (N,) bool: avoid-first worlds handed to parkour this episode
     self.features, self.clock = features, clock
     self.window: WindowBuffer | None = None
@@ -216,6 +221,7 @@ class PolicySelector(SwitchingRuntime):
       n = x.shape[0]
       self.window = WindowBuffer(n, self.predictor.history, x.shape[1], x.device)
       self.active = torch.full((n,), PARKOUR, dtype=torch.long, device=x.device)
+      self.latched = torch.zeros(n, dtype=torch.bool, device=x.device)
 
   def _on_reset(self, mask: torch.Tensor) -> None:
     if self.window is not None:
@@ -228,15 +234,10 @@ class PolicySelector(SwitchingRuntime):
     self._lazy(x)
     self.window.push(x, self.clock.advance(self._fresh))  # a reset world's first frame is always new
     self.r_hat = self.predictor(self.window.ordered())
-    if self.prefer == "avoid":
-      return self._avoid_first()
+    if self.prefer == "avoid":  # _on_reset has cleared the latch of every world just reset
+      self.latched = avoid_first_rule(self.r_hat, self.theta, self.latched)
+      return self.latched
     return hysteresis_rule(self.r_hat, self.theta, self.hysteresis, self.active == PARKOUR, self._fresh)
-
-  def _avoid_first(self) -> torch.Tensor:
-    if self.latched is None:
-      self.latched = torch.zeros_like(self._fresh)
-    self.latched = avoid_first_rule(self.r_hat, self.theta, self.latched & ~self._fresh)
-    return self.latched
 
 
 def avoid_first_rule(r_hat_avoid: torch.Tensor, theta: float, latched: torch.Tensor) -> torch.Tensor:
@@ -277,8 +278,7 @@ class OracleSelector(SwitchingRuntime):
                name: str | None = None, gate: HandoverGate | None = None, blend_steps: int = 0,
                prefer: str = "parkour", low_height: float = 0.25, hand_back_after: float = 0.6):
     super().__init__(parkour, avoid, name, gate, blend_steps)
-    if prefer not in ("parkour", "avoid"):
-      raise ValueError(f"oracle prefer must be 'parkour' or 'avoid', got {prefer!r}")
+    check_prefer(prefer, "oracle")
     if not 0 < low_height <= climbable_height:
       raise ValueError(f"oracle low_height must lie in (0, climbable_height={climbable_height}], got {low_height}")
     if not hand_back_after >= 0:  # inf: the parkour policy keeps the robot to the goal
@@ -293,23 +293,22 @@ class OracleSelector(SwitchingRuntime):
     self.x_start = bank["pos"][..., 0] - bank["half"][..., 0]
     self.x_end = bank["pos"][..., 0] + bank["half"][..., 0]
 
+  def _nearest_box_within_lookahead(self, kind: torch.Tensor, past_far_edge: float = 0.0) -> torch.Tensor:
+    """(N,) bool: the nearest box ahead lies within lookahead and is of `kind` ((B, K) per terrain bank
+    box). A box counts as ahead until the base is `past_far_edge` m past its far edge."""
+    terrain = self.env.sim.world_terrain
+    gap, nearest = next_box_gap(self.x_start[terrain], self.x_end[terrain] + past_far_edge,
+                                self.active_box[terrain], self.env.base_pos[:, 0])
+    return (gap < self.lookahead) & kind[terrain].gather(1, nearest[:, None]).squeeze(1)
+
   def next_obstacle_feasible(self) -> torch.Tensor:
     """(N,) bool: no box ahead within lookahead, or the nearest one ahead is climbable."""
-    terrain = self.env.sim.world_terrain
-    gap, nearest = next_box_gap(self.x_start[terrain], self.x_end[terrain], self.active_box[terrain],
-                                self.env.base_pos[:, 0])
-    bad = self.infeasible[terrain].gather(1, nearest[:, None]).squeeze(1)
-    return ~((gap < self.lookahead) & bad)
+    return ~self._nearest_box_within_lookahead(self.infeasible)
 
   def next_obstacle_low(self) -> torch.Tensor:
-    """(N,) bool: the nearest box ahead lies within lookahead and is low (top <= low_height). A box counts as
-    ahead until the base is `hand_back_after` m past its far edge (the hind legs are still on it before;
-    inf: to the end of the track)."""
-    terrain = self.env.sim.world_terrain
-    gap, nearest = next_box_gap(self.x_start[terrain], self.x_end[terrain] + self.hand_back_after,
-                                self.active_box[terrain], self.env.base_pos[:, 0])
-    low = self.low[terrain].gather(1, nearest[:, None]).squeeze(1)
-    return (gap < self.lookahead) & low
+    """(N,) bool: the nearest box ahead lies within lookahead and is low (top <= low_height), until the base is
+    `hand_back_after` m past its far edge (the hind legs are still on it before; inf: to the end of the track)."""
+    return self._nearest_box_within_lookahead(self.low, self.hand_back_after)
 
   def decide(self, obs: TensorDict) -> torch.Tensor:
     return self.next_obstacle_low() if self.prefer == "avoid" else self.next_obstacle_feasible()

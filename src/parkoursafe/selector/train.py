@@ -216,7 +216,7 @@ def train_cell(cell: Cell, data, cfg: TrainSelectorConfig, out_dir: Path, device
             # what r_hat means: the mean of the next `horizon` rewards (failure_reward after a fall)
             "samples": to_dict(cfg.samples),
             # whose future r_hat predicts: the switch runs that policy iff r_hat > theta (runtime.PolicySelector)
-            "driver": getattr(data, "driver", "parkour"),
+            "driver": data.driver,
             # r_hat at the quantiles 0, 0.01, ..., 1 of the validation steps: candidate thetas in closed loop
             "val_prediction_quantiles": [float(v) for v in np.quantile(pred, np.linspace(0.0, 1.0, 101))]}
   save_predictor(out_dir / "predictor.pt", model, cell, cfg.predictor, choice["theta"], result)
