@@ -12,7 +12,7 @@ import torch
 
 from parkoursafe.rl.models.depth2ray import load_depth2ray
 from parkoursafe.rl.models.student import ParkourPolicy
-from parkoursafe.selector.train import load_predictor
+from parkoursafe.selector.train import load_predictor, predictor_weights
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -44,7 +44,7 @@ def test_main_job_runs_the_best_system_and_says_which_inputs_are_privileged():
   assert best.env == d2r.env and "privileged" in best.label
   teacher = ParkourPolicy.load(ROOT / BEST["parkour"])
   assert not teacher.is_student and teacher.clip_actions == 4.8
-  _, theta, rec = load_predictor(ROOT / BEST["selector"] / "predictor.pt")
+  _, theta, rec = load_predictor(ROOT / BEST["selector"])
   assert (rec["model"], rec["history"], rec["input"]) == ("lstm", 50, "ray")
   paper = load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml")
   assert paper.avoid_rays == paper.selector_rays == "depth2ray" and paper.handover_max_speed == 1.2
@@ -72,7 +72,7 @@ def test_shipped_student_depth2ray_and_selector_load():
   from parkoursafe.rl.models.depth2ray import camera_view
 
   assert camera_view(d2r.cfg, load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml").env.depth) == "depth_far"
-  model, theta, rec = load_predictor(ROOT / CKPT["selector"] / "predictor.pt")
+  model, theta, rec = load_predictor(ROOT / CKPT["selector"])
   # a ray-fan predictor, fed Depth2Ray's rays (selector_rays): the two fans must have the same rays
   assert rec["input"] == "ray" and rec["feature_dim"] == d2r.cfg.num_rays and theta == theta
   assert not model.training
@@ -125,7 +125,7 @@ def test_clip48_teacher_selector_cell_was_chosen_with_its_own_teacher(gated_name
 
   gated = load_eval_config(ROOT / "configs" / "eval" / gated_name)
   assert gated.checkpoints.parkour.endswith("parkour_teacher_clip48_cpu/policy.pt") and gated.handover_max_speed == 1.2
-  _, theta, rec = load_predictor(ROOT / gated.checkpoints.selector / "predictor.pt")
+  _, theta, rec = load_predictor(ROOT / gated.checkpoints.selector)
   assert (rec["model"], rec["history"], rec["input"]) == ("lstm", 50, "ray")
   loop = rec["metrics"]["closed_loop"]
   assert theta == loop["theta"] == max(loop["rows"], key=lambda r: r["successes"])["theta"]
@@ -153,7 +153,7 @@ def test_clip48_teacher_selector_grid_cells_match_their_names_and_target():
     loop = rec["metrics"]["closed_loop"]
     assert theta == loop["theta"] == best_row(loop["rows"])["theta"], name
     assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == 1.2, name
-  ours = ROOT / cfg.checkpoints.selector / "predictor.pt"
+  ours = predictor_weights(ROOT / cfg.checkpoints.selector)  # a theta-only cell: its source's file
   assert ours.read_bytes() == (ROOT / cfg.checkpoints.selector_grid.format(model="lstm", n=50, input="ray") /
                                "predictor.pt").read_bytes()
 
@@ -183,7 +183,7 @@ def test_validation_theta_configs_act_on_the_best_row_of_their_sweep(config_name
   if cfg.avoid_rays == "depth2ray":
     assert sweep["checkpoints"]["depth2ray"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.depth2ray)
   used = sweep["checkpoints"]
-  assert used["selector"]["sha256"]["predictor.pt"] == file_sha256(ROOT / cfg.checkpoints.selector / "predictor.pt")
+  assert used["selector"]["sha256"]["predictor.pt"] == file_sha256(predictor_weights(ROOT / cfg.checkpoints.selector))
   assert used["parkour"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.parkour)
   assert used["avoid"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.avoid)
 
