@@ -247,6 +247,27 @@ def test_every_training_config_loads_into_its_typed_config():
       camera_view(cfg.model, cfg.env.depth, f.name)
 
 
+def test_running_start_configs_change_only_the_starts_of_their_bases():
+  """configs/train_parkour_{teacher,student}_running.yaml: the shipped teacher's and student's commands and
+  worlds, with half of the episodes started running forward at 0-3.5 m/s (as the avoid-first switch hands
+  the robot over); resolved, each differs from what it claims to vary only in those keys."""
+  import testlib
+
+  parkour = testlib.load_script("train_parkour")
+  shipped_teacher = load(parkour.TrainParkourTeacherConfig, REPO / "assets/policies/parkour_teacher_clip48_cpu/config.yaml")
+  pairs = [(parkour.TrainParkourStudentConfig, "train_parkour_student_running.yaml", "train_parkour_student_gpu.yaml",
+            {"start_speed_range", "start_speed_fraction"}),
+           (parkour.TrainParkourTeacherConfig, "train_parkour_teacher_running.yaml", "train_parkour_teacher_fast.yaml",
+            {"speed_range", "start_speed_fraction"})]
+  for cls, name, base, varied in pairs:
+    cfg, ref = load(cls, REPO / "configs" / name), load(cls, REPO / "configs" / base)
+    p, q = to_dict(cfg.env.parkour), to_dict(ref.env.parkour)
+    assert {k for k in p if p[k] != q[k]} <= varied, name
+    assert to_dict(dataclasses.replace(cfg.env, parkour=ref.env.parkour)) == to_dict(ref.env), name
+    assert tuple(cfg.env.parkour.start_speed_range) == (0.0, 3.5) and cfg.env.parkour.start_speed_fraction == 0.5, name
+    assert tuple(cfg.env.parkour.speed_range) == tuple(shipped_teacher.env.parkour.speed_range), name
+
+
 def test_every_config_path_the_docs_and_scripts_name_exists():
   """A configs/*.yaml named in the README, docs/usage.md, results/README.md or scripts/reproduce.sh must
   exist (a renamed config would otherwise fail only on a GPU), and each eval config there must load."""
