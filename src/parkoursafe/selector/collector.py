@@ -375,13 +375,14 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
   extractors = {k: FeatureExtractor(k, parkour=parkour if k == "depth_latent" else None, depth2ray=depth2ray,
                                     camera=env.depth_camera) for k in cfg.inputs}
   clock = RefreshClock(env, cfg.refresh_every)
-  driver = parkour
+  driver, avoid_file = parkour, None
   if cfg.driver == "avoid":
     from parkoursafe.rl.models.policies import AvoidPolicy
 
     if not cfg.env.obs.use_rays:
       raise ValueError("collect.driver avoid needs collect.env.obs.use_rays: true (the avoid policy's observation)")
-    avoid = AvoidPolicy(resources.resolve(cfg.avoid_policy), device=env.device)
+    avoid_file = resources.resolve(cfg.avoid_policy)
+    avoid = AvoidPolicy(avoid_file, device=env.device)
     avoid.check_fits(env.get_observations(), env.num_actions)
     driver = AvoidDriving(parkour, avoid)
   collector = SelectorCollector(env, driver, extractors, clock, cfg.chunk_steps)
@@ -392,7 +393,7 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
   rollout = collector.run(cfg.steps, progress)
   files = {"parkour_policy": str(resolve_policy_file(cfg.parkour_policy)),
            "depth2ray": str(resolve_policy_file(cfg.depth2ray)) if cfg.depth2ray else None,
-           "avoid_policy": str(resources.resolve(cfg.avoid_policy)) if cfg.driver == "avoid" else None}
+           "avoid_policy": str(avoid_file) if avoid_file is not None else None}
   meta = collection_metadata(cfg, seed, files, time.monotonic() - t0)
   meta["refresh_every"] = clock.refresh_every
   meta["device"] = str(env.device)
