@@ -268,6 +268,25 @@ def test_running_start_configs_change_only_the_starts_of_their_bases():
     assert tuple(cfg.env.parkour.speed_range) == tuple(shipped_teacher.env.parkour.speed_range), name
 
 
+def test_handover_student_config_adds_only_the_lead_in_to_its_base():
+  """configs/train_parkour_student_handover.yaml: the GPU student config plus the avoid policy's lead-in (its
+  observation, and the goal heading the evaluation gives it); nothing else of the env or of DAgger moves."""
+  import testlib
+
+  parkour = testlib.load_script("train_parkour")
+  cls = parkour.TrainParkourStudentConfig
+  cfg = load(cls, REPO / "configs" / "train_parkour_student_handover.yaml")
+  ref = load(cls, REPO / "configs" / "train_parkour_student_gpu.yaml")
+  env = dataclasses.replace(cfg.env, obs=dataclasses.replace(cfg.env.obs, use_rays=ref.env.obs.use_rays),
+                            task=dataclasses.replace(cfg.env.task, heading_target_range=ref.env.task.heading_target_range))
+  assert to_dict(env) == to_dict(ref.env)
+  assert to_dict(dataclasses.replace(cfg.distill, lead_in=ref.distill.lead_in)) == to_dict(ref.distill)
+  lead = cfg.distill.lead_in
+  assert lead.enabled and not ref.distill.lead_in.enabled and (REPO / lead.avoid_policy).is_file()
+  assert lead.kinds == ("obstacle_track",) and lead.kinds[0] in cfg.env.terrain.kinds
+  assert cfg.env.obs.use_rays and cfg.env.task.heading_target_range == 0.0
+
+
 def test_every_config_path_the_docs_and_scripts_name_exists():
   """A configs/*.yaml named in the README, docs/usage.md, results/README.md or scripts/reproduce.sh must
   exist (a renamed config would otherwise fail only on a GPU), and each eval config there must load."""

@@ -36,16 +36,22 @@ def test_usage_tracker_on_a_hand_built_trace():
   tr = PolicyUsageTracker(2, "cpu")
   ended = []
   for t, active in enumerate(trace):
-    tr.record(torch.tensor(active), torch.tensor([0.5 * t, 10.0 + t]))  # base x of each world at step t
+    # base x and planar speed of each world at step t
+    tr.record(torch.tensor(active), torch.tensor([0.5 * t, 10.0 + t]), torch.tensor([0.1 * t, 3.0 - t]))
     if t in done_at:
       done = torch.tensor(done_at[t])
       got = tr.take(done)
       ended += [(w, got["parkour_share"][w].item(), got["avoid_share"][w].item(), got["switches"][w].item(),
-                 got["policy_steps"][w].item(), got["first_avoid_x"][w].item()) for w in range(2) if done[w]]
-  assert ended[0] == (1, 0.0, 1.0, 0, 3, 10.0)  # on avoid from its first step, at x = 10
-  assert ended[1][0] == 0 and ended[1][1:3] == pytest.approx((0.6, 0.4)) and ended[1][3:] == (2, 5, 1.0)
-  # world 1's second episode: avoid first acted at step 4 (x = 14); world 0's is cleared
+                 got["policy_steps"][w].item(), got["first_avoid_x"][w].item(), got["first_parkour_x"][w].item(),
+                 got["first_parkour_speed"][w].item()) for w in range(2) if done[w]]
+  assert ended[0][:6] == (1, 0.0, 1.0, 0, 3, 10.0) and np.isnan(ended[0][6]) and np.isnan(ended[0][7])  # avoid only
+  assert ended[1][0] == 0 and ended[1][1:3] == pytest.approx((0.6, 0.4)) and ended[1][3:6] == (2, 5, 1.0)
+  assert ended[1][6:] == pytest.approx((0.0, 0.0))  # parkour from its first step, at x = 0 and rest
+  # world 1's second episode: parkour first acted at step 3 (x = 13, speed 0), avoid at step 4 (x = 14);
+  # world 0's is cleared
   assert tr.first_avoid_x[1].item() == 14.0 and np.isnan(tr.first_avoid_x[0].item())
+  assert (tr.first_parkour_x[1].item(), tr.first_parkour_speed[1].item()) == (13.0, 0.0)
+  assert np.isnan(tr.first_parkour_x[0].item()) and np.isnan(tr.first_parkour_speed[0].item())
   # world 1's second episode so far: parkour then avoid = one switch (its first decision is not a switch)
   assert tr.switches.tolist()[1] == 1 and tr.steps[1].tolist() == [1, 1]
   assert tr.prev.tolist() == [-1, 1]  # world 0 was cleared by its episode end

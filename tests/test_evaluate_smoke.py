@@ -89,6 +89,11 @@ def test_cpu_smoke_evaluation_writes_every_output(tmp_path):
   # avoid acts from the start, ~3.0-5.2 m (minus half a box) before the box; parkour-only never hands over
   assert all(2.5 < float(r["first_avoid_gap_m"]) < 5.2 for r in avoid if r["suite"] == "paper_tracks")
   assert all(r["first_avoid_gap_m"] == "" for r in rows if r["method"] == "parkour_only")
+  # ... and the other way round: parkour-only starts at rest, as far from the box; avoid-only never hands over
+  parkour = [r for r in rows if r["method"] == "parkour_only"]
+  assert all(float(r["first_parkour_speed_mps"]) < 0.05 for r in parkour)
+  assert all(2.5 < float(r["first_parkour_gap_m"]) < 5.2 for r in parkour if r["suite"] == "paper_tracks")
+  assert all(r["first_parkour_gap_m"] == r["first_parkour_speed_mps"] == "" for r in avoid)
 
   rec = json.loads((out / "evaluation.json").read_text())
   s = rec["suites"]["paper_tracks"]

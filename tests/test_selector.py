@@ -4,6 +4,8 @@ reach-avoid value and the cell parser."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 import numpy as np
@@ -111,6 +113,29 @@ def test_survival_targets_by_hand():
   assert data.driver == "avoid" and data.samples(2, 3, 0.0, False).target[0] == pytest.approx(4.0)
   with pytest.raises(ValueError, match="target"):
     data.samples(2, 3, target="return")
+
+
+def test_low_box_targets_by_hand():
+  """samples target "low_box": a step is worth 1 where no low box lies within low_box_distance m ahead."""
+  from parkoursafe.selector.collector import SelectorData
+
+  inf = float("inf")
+  assert D.low_box_clear(np.array([inf, 2.0, 1.5, 1.49, 0.0, -0.1]), 1.5).tolist() == [1, 1, 1, 0, 0, 0]
+  done, failed, success, reward, fw, fs = rollout()
+  eps = D.segment_episodes(done, failed, success)
+  fe, ft = frames_of(eps, fw, fs)
+  # episode 0 (steps 0-6) comes within 1.5 m of a low box at its step 4 and falls on it; episode 1 meets none
+  gap = np.array([[5.0, 4.0, 3.0, 2.0, 1.0, 0.0, -0.2] + [inf] * 5, [inf] * 12], dtype=np.float32)
+  data = SelectorData(meta={}, reward=reward.ravel(), ep_start=eps.ep_start, ep_length=eps.ep_length,
+                      ep_outcome=eps.ep_outcome, ep_val=np.zeros(3, bool), ep_obstacle_height=np.zeros(3),
+                      frame_ep=fe, frame_t=ft, features={}, low_gap=gap.ravel())
+  s = data.samples(1, 2, 0.0, True, target="low_box", low_box_distance=1.5)
+  t = dict(zip(s.anchor.tolist(), s.target.tolist()))
+  # frames at t = 0, 2 (steps t, t+1 clear: 1), 4 (steps 4, 5 within 1.5 m: 0), 6 (step 6 on the box, one missing)
+  assert (t[0], t[1], t[2], t[3]) == pytest.approx((1.0, 1.0, 0.0, 0.0))
+  assert all(v == 1.0 for k, v in t.items() if k >= 4)  # episode 1: no low box
+  with pytest.raises(ValueError, match="no low_gap stream"):
+    dataclasses.replace(data, low_gap=None).samples(1, 2, target="low_box")
 
 
 def test_avoid_first_rule_by_hand():

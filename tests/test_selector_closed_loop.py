@@ -9,6 +9,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+import torch
 
 from parkoursafe.config import ConfigError, from_dict
 from parkoursafe.eval.closed_loop import apply_closed_loop_theta, best_row, candidate_thetas, closed_loop_theta
@@ -75,3 +76,25 @@ def test_closed_loop_runs_each_theta_on_the_same_episodes_and_rewrites_the_cell(
   assert theta == result["theta"] and record["metrics"]["closed_loop"]["rows"][0]["episodes"] == 3
   assert json.loads((cell / "result.json").read_text())["theta"] == theta
   assert apply_closed_loop_theta(cfg, result, cell, "cpu") is result, "a cell with its closed-loop theta is kept"
+
+
+def test_low_box_validation_suite_holds_three_eighths_low_boxes_and_no_table_track():
+  """mixed_val_low (theta of the avoid-first selectors): 3 of 8 levels are 0.2 m boxes, the rest mixed's other
+  heights, and none of its boxes (x, width, height) is one of mixed's or mixed_val's."""
+  from parkoursafe.eval.config import load_suite
+  from parkoursafe.selector.runtime import box_tops
+  from parkoursafe.terrain.bank import TerrainBank
+
+  def boxes(name):
+    bank = TerrainBank(load_suite(ROOT / "configs" / "eval" / "suites" / f"{name}.yaml").terrain).to_torch()
+    tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
+    act = bank["active"]
+    rows = torch.stack([bank["pos"][..., 0][act], bank["half"][..., 1][act], tops[act]], dim=1)
+    return {tuple(round(float(v), 4) for v in r) for r in rows}, tops[act]
+
+  low, tops = boxes("mixed_val_low")
+  assert len(tops) == 8 * 32
+  assert int((tops.sub(0.2).abs() < 1e-3).sum()) == 3 * 32
+  assert {round(float(t), 2) for t in tops} == {0.2, 0.3, 0.4, 0.6, 0.8, 1.0}
+  for other in ("mixed", "mixed_val"):
+    assert not low & boxes(other)[0], other

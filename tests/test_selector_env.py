@@ -290,6 +290,31 @@ def test_avoid_first_oracle_takes_parkour_only_for_a_low_box(env, policy_files, 
     OracleSelector(env, parkour, AvoidPolicy(AVOID), prefer="avoid", low_height=0.5, climbable_height=0.45)
 
 
+def test_collected_low_gap_is_the_avoid_first_oracles_rule(env, policy_files, monkeypatch):
+  """The collector's low_gap stream (the "low_box" target's label): below d m exactly where the avoid-first
+  oracle with lookahead d (and no hand-back margin) takes the parkour policy; inf on a tall box's track."""
+  reset_on_every_terrain(env, monkeypatch)
+  parkour = ParkourPolicy.student(policy_files["student"])
+  collector = SelectorCollector(env, parkour, {"ray": FeatureExtractor("ray")}, RefreshClock(env), low_box_height=0.25)
+  oracle = OracleSelector(env, parkour, AvoidPolicy(AVOID), prefer="avoid", low_height=0.25, lookahead=1.0,
+                          hand_back_after=0.0)
+  terrain = env.sim.world_terrain.numpy()
+  near = env.bank.pos[terrain, 0, 0] - env.bank.half[terrain, 0, 0]
+  far = env.bank.pos[terrain, 0, 0] + env.bank.half[terrain, 0, 0]
+  saved = env.base_pos[:, 0].clone()
+  try:
+    for x in (near - 1.05, near - 0.95, near + 0.1, far - 0.01, far + 0.01):
+      env.base_pos[:, 0] = torch.as_tensor(x, dtype=env.base_pos.dtype)
+      gap = collector.low_gap()
+      assert (gap < 1.0).tolist() == oracle.decide(None).tolist()
+      low = oracle.low[env.sim.world_terrain, 0]
+      assert torch.isinf(gap[~low]).all() and torch.isfinite(gap[low]).all() == bool((torch.as_tensor(x) < torch.as_tensor(far)).all())
+  finally:
+    env.base_pos[:, 0] = saved
+  rollout = collector.run(3)
+  assert rollout.low_gap.shape == rollout.reward.shape and rollout.low_gap.dtype == np.float32
+
+
 # ----------------------------------------------------------------------------- end to end through the script
 def load_script():
   return testlib.load_script("train_selector")
@@ -328,7 +353,7 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   r = out["results"][0]
   assert r["status"] == "done" and r["epochs"] == 2 and math.isfinite(r["val_mse"]) and math.isfinite(r["theta"])
   assert r["samples"] == {"horizon": 10, "failure_reward": cfg["samples"]["failure_reward"], "pad_start": True,
-                          "target": "reward"}
+                          "target": "reward", "low_box_distance": 1.5}
   assert r["driver"] == "parkour"
   cell = run / "cells" / "lstm_n3_depth_latent"
   for f in ("checkpoint.pt", "predictor.pt", "result.json"):

@@ -164,6 +164,22 @@ def test_dagger_loss_by_hand():
   t_far = torch.tensor([[0.0, 0.0], [3.0, -5.0]])
   _, la_clip, _ = distillation_loss(a, t_far, yaw, yaw_t, label_clip=1.2)
   assert la_clip.item() == pytest.approx((5.0 + (1.2 ** 2 + 1.2 ** 2) ** 0.5) / 2)
+  # under a lead-in the action term averages over the rows the student drives (here the first: 5)
+  _, la_masked, _ = distillation_loss(a, t, yaw, yaw_t, action_mask=torch.tensor([True, False]))
+  assert la_masked.item() == pytest.approx(5.0)
+  assert distillation_loss(a, t, yaw, yaw_t, action_mask=torch.tensor([False, False]))[1].item() == 0.0
+
+
+def test_lead_in_hands_over_once_at_the_drawn_distance_by_hand():
+  from parkoursafe.rl.runners.lead_in import lead_in_continues
+
+  inf = float("inf")
+  driving = torch.tensor([True, True, True, False, True])
+  gap = torch.tensor([2.5, 1.0, inf, 5.0, -0.1])  # m to the next box's near edge (inf: none ahead)
+  at = torch.tensor([2.0, 1.5, 1.0, 1.0, 0.0])
+  # 2.5 >= 2.0 keeps it; 1.0 < 1.5 hands over; no box ahead hands over; a handed-over world stays so;
+  # beside the box (negative gap) hands over even at distance 0
+  assert lead_in_continues(driving, gap, at).tolist() == [True, False, False, False, False]
 
 
 SMALL_STUDENT = dict(depth_height=16, depth_width=24, conv_channels=(4, 4, 4), gru_hidden=16, mlp_dims=(32,),
@@ -545,3 +561,105 @@ def test_exported_student_refuses_frames_of_another_size(tmp_path):
   assert stud(torch.zeros(2, 16, 24), *args)[0].shape == (2, 12)
   with pytest.raises(Exception, match="the encoder takes"):
     stud(torch.zeros(2, 58, 87), *args)
+
+
+def lead_in_student_config(configs, tmp_path, **lead_in) -> Path:
+  """The test student config with the avoid policy driving the start of every hurdle episode."""
+  cfg = yaml.safe_load((configs / "student.yaml").read_text())
+  cfg["env"]["obs"]["use_rays"] = True
+  cfg["env"]["task"]["episode_length_s"] = 2.0  # long enough to reach the first hurdle under the avoid policy
+  cfg["distill"]["lead_in"] = {"avoid_policy": str(ROOT / "assets" / "policies" / "avoid" / "policy.pt"),
+                               "kinds": ["hurdles"], **lead_in}
+  path = tmp_path / "lead_in.yaml"
+  path.write_text(yaml.safe_dump(cfg))
+  return path
+
+
+def test_student_lead_in_steps_the_avoid_policy_then_the_student(configs, tmp_path):
+  from parkoursafe.cli.train_parkour import TrainParkourStudentConfig, with_teacher_clip
+  from parkoursafe.config import load
+  from parkoursafe.envs.parkour import ParkourEnv
+  from parkoursafe.rl.runners.distill import DistillRunner, load_teacher
+  from parkoursafe.selector.runtime import next_box_gap
+
+  mod = load_script()
+  teacher = mod.main(["--phase", "teacher", "--config", str(configs / "teacher.yaml"), "--device", "cpu",
+                      "--run-root", str(tmp_path), "--name", "teacher", "--iterations", "1"])["run_dir"]
+  path = lead_in_student_config(configs, tmp_path, fraction=1.0, handover_distance=[1.0, 2.0])
+  cfg = with_teacher_clip(load(TrainParkourStudentConfig, path), path, teacher)
+  env = ParkourEnv(cfg.env, device="cpu")
+  actor, _ = load_teacher(teacher, env.get_observations(), "cpu")
+  runner = DistillRunner(env, actor, dataclasses.replace(cfg.distill, teacher_steps_iterations=0), device="cpu")
+  lead = runner.lead_in
+  on_hurdles = env.bank_kind[env.sim.world_terrain] == env.bank.kind_index("hurdles")
+  assert torch.equal(lead.driving, on_hurdles) and on_hurdles.any() and not on_hurdles.all()
+  seen = []
+  step = env.step
+
+  def recording_step(actions):
+    obs = env.get_observations()
+    terrain = env.sim.world_terrain
+    gap, _ = next_box_gap(lead.x_start[terrain], lead.x_end[terrain], lead.active[terrain], env.base_pos[:, 0])
+    seen.append((lead.driving.clone(), actions.clone(), lead.act(obs), gap, lead.handover_at.clone()))
+    return step(actions)
+
+  env.step = recording_step
+  for _ in range(15):  # 1.8 s
+    runner._rollout_and_update()
+  driving = torch.stack([d for d, *_ in seen])
+  assert driving.any() and (~driving).any()
+  for d, actions, avoid, gap, at in seen:
+    assert torch.equal(actions[d], avoid[d])  # the avoid policy's actions where it drives
+    assert (gap[d] >= at[d]).all()  # ... and only until the next box comes within the drawn distance
+  handed = driving[:-1] & ~driving[1:]  # a world's lead-in ends once, at a hand-over or its episode's end
+  assert handed.any()
+
+
+def test_student_lead_in_resumes_exactly_and_names_its_avoid_policy(configs, tmp_path):
+  import hashlib
+
+  mod = load_script()
+  run = lambda *a: mod.main([*map(str, a)])  # noqa: E731
+  teacher = run("--phase", "teacher", "--config", configs / "teacher.yaml", "--device", "cpu", "--run-root", tmp_path,
+                "--name", "teacher", "--iterations", 1)["run_dir"]
+  path = lead_in_student_config(configs, tmp_path, fraction=0.5)
+  common = ["--phase", "student", "--config", path, "--device", "cpu", "--run-root", tmp_path, "--teacher", teacher]
+  straight = Path(run(*common, "--name", "straight", "--iterations", 3)["run_dir"])
+  half = Path(run(*common, "--name", "half", "--iterations", 2)["run_dir"])
+  run("--phase", "student", "--resume", half, "--iterations", 3, "--device", "cpu")
+  a = torch.load(straight / "model_3.pt", weights_only=True)
+  b = torch.load(half / "model_3.pt", weights_only=True)
+  for key in ("student_state_dict", "optimizer_state_dict", "hidden", "env_state", "lead_in_state", "iter"):
+    assert_identical(a[key], b[key], key)
+  avoid = ROOT / "assets" / "policies" / "avoid" / "policy.pt"
+  assert a["lead_in"]["avoid_sha256"] == hashlib.sha256(avoid.read_bytes()).hexdigest()
+  # a checkpoint written without the lead-in cannot resume a run with it
+  plain = Path(run("--phase", "student", "--config", configs / "student.yaml", "--device", "cpu", "--run-root", tmp_path,
+                   "--teacher", teacher, "--name", "plain", "--iterations", 1)["run_dir"])
+  from parkoursafe.cli.train_parkour import TrainParkourStudentConfig, with_teacher_clip
+  from parkoursafe.config import load
+  from parkoursafe.envs.parkour import ParkourEnv
+  from parkoursafe.rl.runners.distill import DistillRunner, load_teacher
+
+  cfg = with_teacher_clip(load(TrainParkourStudentConfig, path), path, teacher)
+  env = ParkourEnv(cfg.env, device="cpu")
+  runner = DistillRunner(env, load_teacher(teacher, env.get_observations(), "cpu")[0], cfg.distill, device="cpu")
+  with pytest.raises(CheckpointError, match="without distill.lead_in"):
+    runner.load(plain / "model_1.pt")
+
+
+def test_lead_in_config_fails_on_bad_values(tmp_path):
+  from parkoursafe.rl.runners.lead_in import AvoidLeadInConfig
+
+  with pytest.raises(ValueError, match="handover_distance"):
+    AvoidLeadInConfig(avoid_policy="x.pt", handover_distance=(2.0, 1.0))
+  with pytest.raises(ValueError, match="kinds"):
+    AvoidLeadInConfig(avoid_policy="x.pt", kinds=())
+  env = parkour_env(use_rays=True)
+  from parkoursafe.rl.runners.lead_in import AvoidLeadIn
+
+  avoid = str(ROOT / "assets" / "policies" / "avoid" / "policy.pt")
+  with pytest.raises(ValueError, match=r"\['steps'\] not among the env's terrain kinds"):
+    AvoidLeadIn(AvoidLeadInConfig(avoid_policy=avoid, kinds=("steps",)), env, "cpu")
+  with pytest.raises(ValueError, match="use_rays"):
+    AvoidLeadIn(AvoidLeadInConfig(avoid_policy=avoid), parkour_env(), "cpu")

@@ -23,34 +23,45 @@ class PolicyUsageTracker:
   Call `record(active, base_x)` once per policy step with the policies that acted (and the base x they
   acted at), then `take(done)` for the worlds whose episode ended in that step (it returns their counts
   and clears them). The first decision of an episode is not a switch. `first_avoid_x` is the base x at
-  the avoid policy's first step of the episode (NaN before it): how much room a hand-over left."""
+  the avoid policy's first step of the episode (NaN before it): how much room a hand-over left;
+  `first_parkour_x` and `first_parkour_speed` (planar base speed, when `record` is given it) those of the
+  parkour policy's first step: where, and how fast, an avoid-first switch handed the robot over."""
 
   def __init__(self, num_envs: int, device):
     self.steps = torch.zeros(num_envs, 2, dtype=torch.long, device=device)  # (parkour, avoid)
     self.switches = torch.zeros(num_envs, dtype=torch.long, device=device)
     self.prev = torch.full((num_envs,), -1, dtype=torch.long, device=device)
     self.first_avoid_x = torch.full((num_envs,), float("nan"), device=device)
+    self.first_parkour_x = torch.full_like(self.first_avoid_x, float("nan"))
+    self.first_parkour_speed = torch.full_like(self.first_avoid_x, float("nan"))
 
-  def record(self, active: torch.Tensor, base_x: torch.Tensor) -> None:
+  def record(self, active: torch.Tensor, base_x: torch.Tensor, speed: torch.Tensor | None = None) -> None:
     active = active.long()
     self.switches += ((self.prev >= 0) & (active != self.prev)).long()
     self.steps += torch.stack([active == 0, active == 1], dim=1).long()
     self.prev = active.clone()
+    x = base_x.to(self.first_avoid_x.dtype)
     first = (active == 1) & torch.isnan(self.first_avoid_x)
-    self.first_avoid_x = torch.where(first, base_x.to(self.first_avoid_x.dtype), self.first_avoid_x)
+    self.first_avoid_x = torch.where(first, x, self.first_avoid_x)
+    first = (active == 0) & torch.isnan(self.first_parkour_x)
+    self.first_parkour_x = torch.where(first, x, self.first_parkour_x)
+    if speed is not None:
+      self.first_parkour_speed = torch.where(first, speed.to(x.dtype), self.first_parkour_speed)
 
   def reset(self, mask: torch.Tensor) -> None:
     self.steps.masked_fill_(mask[:, None], 0)
     self.switches.masked_fill_(mask, 0)
     self.prev.masked_fill_(mask, -1)
-    self.first_avoid_x.masked_fill_(mask, float("nan"))
+    for buf in (self.first_avoid_x, self.first_parkour_x, self.first_parkour_speed):
+      buf.masked_fill_(mask, float("nan"))
 
   def take(self, done: torch.Tensor) -> dict[str, torch.Tensor]:
     """Counts of the episodes ending now (all worlds; read the `done` entries), then clears them."""
     steps = self.steps.sum(dim=1).clamp(min=1).float()
     out = {"parkour_share": self.steps[:, 0].float() / steps, "avoid_share": self.steps[:, 1].float() / steps,
            "switches": self.switches.clone(), "policy_steps": self.steps.sum(dim=1),
-           "first_avoid_x": self.first_avoid_x.clone()}
+           "first_avoid_x": self.first_avoid_x.clone(), "first_parkour_x": self.first_parkour_x.clone(),
+           "first_parkour_speed": self.first_parkour_speed.clone()}
     self.reset(done)
     return out
 

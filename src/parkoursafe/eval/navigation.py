@@ -221,7 +221,7 @@ def run_method(env: NavigationEvalEnv, method: NavigationMethod, quota: int, max
   for step in range(max_steps):
     actions = method.act(obs)
     active = method.active
-    usage.record(active, env.base_pos[:, 0])
+    usage.record(active, env.base_pos[:, 0], torch.linalg.vector_norm(env.base_lin_vel[:, :2], dim=1))
     obs, _, dones, extras = env.step(actions)
     if progress is not None and step % 50 == 0:  # alive before the first episode ends
       progress.set_postfix_str(f"{step} steps", refresh=True)
@@ -255,6 +255,7 @@ def run_method(env: NavigationEvalEnv, method: NavigationMethod, quota: int, max
     ep = {k: v[:episodes] for k, v in ep.items()}
   ep["outcome"] = outcome_of(ep["success"].astype(bool), ep["fell"].astype(bool), ep["stalled"].astype(bool))
   ep["first_avoid_gap"] = box_gap_ahead(env.bank, ep["terrain"], ep.pop("first_avoid_x"))
+  ep["first_parkour_gap"] = box_gap_ahead(env.bank, ep["terrain"], ep.pop("first_parkour_x"))
   return ep
 
 

@@ -260,7 +260,7 @@ def table2_markdown(result: SuiteResult | None, suite_name: str, label: str = ""
 # ------------------------------------------------------------------------------------------ CSV and JSON
 CSV_COLUMNS = ("suite", "method", "episode", "world", "slot", "terrain", "level", "obstacle_height_m", "outcome",
                "success", "completion_time_s", "episode_time_s", "collided", "cost", "parkour_share", "avoid_share", "switches",
-               "policy_steps", "progress_m", "first_avoid_gap_m")
+               "policy_steps", "progress_m", "first_avoid_gap_m", "first_parkour_gap_m", "first_parkour_speed_mps")
 
 
 def _blank_nan(x: float) -> str:
@@ -282,7 +282,8 @@ def write_episodes_csv(results: list[SuiteResult], path: Path) -> Path:
                       int(ok), f"{t:.3f}" if ok else "", f"{t:.3f}", int(bool(ep["collided"][i])),
                       f"{ep['cost'][i]:.1f}",
                       f"{ep['parkour_share'][i]:.4f}", f"{ep['avoid_share'][i]:.4f}", int(ep["switches"][i]),
-                      int(ep["policy_steps"][i]), f"{ep['progress'][i]:.3f}", _blank_nan(ep["first_avoid_gap"][i])])
+                      int(ep["policy_steps"][i]), f"{ep['progress'][i]:.3f}", _blank_nan(ep["first_avoid_gap"][i]),
+                      _blank_nan(ep["first_parkour_gap"][i]), _blank_nan(ep["first_parkour_speed"][i])])
   return path
 
 

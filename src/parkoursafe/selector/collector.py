@@ -46,6 +46,7 @@ class Rollout:
   failed: np.ndarray  # (N, T) bool
   success: np.ndarray  # (N, T) bool
   terrain: np.ndarray  # (N, T) int64 terrain index of the observation's world
+  low_gap: np.ndarray  # (N, T) float32 m to the nearest box ahead if it is low, inf otherwise (runtime.low_box_gap)
   frame_world: np.ndarray  # (F,) int64
   frame_step: np.ndarray  # (F,) int64 global step index (0 .. T-1)
   features: dict[str, np.ndarray]  # kind -> (F, dim) float32
@@ -75,11 +76,24 @@ class SelectorCollector:
   """Rolls `parkour` (act/reset, ParkourPolicy interface) on `env` and records the selector streams."""
 
   def __init__(self, env, parkour, extractors: dict[str, FeatureExtractor], clock: RefreshClock,
-               chunk_steps: int = 100):
+               chunk_steps: int = 100, low_box_height: float = 0.25):
+    from parkoursafe.selector.runtime import box_tops
+
     if not extractors:
       raise ValueError("the collector needs at least one input feature")
     self.env, self.parkour, self.extractors, self.clock = env, parkour, extractors, clock
     self.chunk_steps = int(chunk_steps)
+    bank = env.bank.to_torch(env.device)
+    tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
+    self._boxes = (bank["pos"][..., 0] - bank["half"][..., 0], bank["pos"][..., 0] + bank["half"][..., 0],
+                   bank["active"], bank["active"] & (tops <= low_box_height))
+
+  def low_gap(self) -> torch.Tensor:
+    """(N,) m from each base to the nearest box ahead if that box is low, else inf."""
+    from parkoursafe.selector.runtime import low_box_gap
+
+    terrain = self.env.sim.world_terrain
+    return low_box_gap(*(b[terrain] for b in self._boxes), self.env.base_pos[:, 0])
 
   @torch.no_grad()
   def run(self, steps: int, progress=None) -> Rollout:
@@ -89,7 +103,7 @@ class SelectorCollector:
     reset_mask = torch.ones(n, dtype=torch.bool, device=dev)
     bufs = {k: torch.zeros(c, n, dtype=dt, device=dev) for k, dt in
             (("reward", torch.float32), ("done", torch.bool), ("failed", torch.bool), ("success", torch.bool),
-             ("refresh", torch.bool), ("terrain", torch.long))}
+             ("refresh", torch.bool), ("terrain", torch.long), ("low_gap", torch.float32))}
     feats: dict[str, torch.Tensor] = {}
     host: dict[str, list] = {k: [] for k in bufs}
     frames: dict[str, list] = {"world": [], "step": [], **{k: [] for k in self.extractors}}
@@ -98,6 +112,7 @@ class SelectorCollector:
       actions = self.parkour.act(obs)  # first: the depth latent then belongs to this observation
       bufs["refresh"][j] = self.clock.advance(reset_mask)
       bufs["terrain"][j] = env.sim.world_terrain
+      bufs["low_gap"][j] = self.low_gap()
       for kind, extract in self.extractors.items():
         x = extract(obs)
         if kind not in feats:
@@ -136,7 +151,8 @@ class SelectorCollector:
     order = np.lexsort((step, world))
     feats = {k: np.concatenate(frames[k])[order].astype(np.float32) for k in self.extractors}
     return Rollout(reward=arr["reward"].astype(np.float32), done=arr["done"], failed=arr["failed"],
-                   success=arr["success"], terrain=arr["terrain"].astype(np.int64), frame_world=world[order],
+                   success=arr["success"], terrain=arr["terrain"].astype(np.int64),
+                   low_gap=arr["low_gap"].astype(np.float32), frame_world=world[order],
                    frame_step=step[order], features=feats)
 
 
@@ -167,13 +183,13 @@ def write_dataset(rollout: Rollout, out_dir: str | os.PathLike, val_fraction: fl
   val = D.split_episodes(len(eps.ep_start), val_fraction, seed)
   ep_terrain = rollout.terrain.ravel()[eps.ep_start]
   ep_height = obstacle_heights(bank)[ep_terrain] if bank is not None else np.full(len(ep_terrain), np.nan)
-  reward = rollout.reward.ravel()
+  reward, low_gap = rollout.reward.ravel(), rollout.low_gap.ravel()
   files = []
   for k, e0 in enumerate(range(0, len(eps.ep_start), shard_episodes)):
     e1 = min(e0 + shard_episodes, len(eps.ep_start))
     s0, s1 = eps.ep_start[e0], eps.ep_start[e1 - 1] + eps.ep_length[e1 - 1]
     sel = (frame_ep >= e0) & (frame_ep < e1)
-    shard = {"reward": reward[s0:s1], "ep_length": eps.ep_length[e0:e1], "ep_outcome": eps.ep_outcome[e0:e1],
+    shard = {"reward": reward[s0:s1], "low_gap": low_gap[s0:s1], "ep_length": eps.ep_length[e0:e1], "ep_outcome": eps.ep_outcome[e0:e1],
              "ep_world": eps.ep_world[e0:e1] + world_offset, "ep_terrain": ep_terrain[e0:e1], "ep_val": val[e0:e1],
              "ep_obstacle_height": ep_height[e0:e1].astype(np.float32), "frame_ep": frame_ep[sel] - e0,
              "frame_t": frame_t[sel], **{f"feat_{kind}": f[sel] for kind, f in rollout.features.items()}}
@@ -262,13 +278,19 @@ class SelectorData:
   frame_ep: np.ndarray
   frame_t: np.ndarray
   features: dict[str, np.ndarray]
+  low_gap: np.ndarray | None = None  # per step; None in datasets collected before it was recorded
 
   def samples(self, n: int, m: int, failure_reward: float = 0.0, pad_start: bool = True,
-              target: str = "reward") -> D.Samples:
-    """Eq. 19 windows; target "survival" replaces every recorded reward by 1 (see SamplesConfig)."""
-    if target not in ("reward", "survival"):
-      raise ValueError(f"samples target must be 'reward' or 'survival', got {target!r}")
-    reward = self.reward if target == "reward" else np.ones_like(self.reward)
+              target: str = "reward", low_box_distance: float = 1.5) -> D.Samples:
+    """Eq. 19 windows; target "survival" replaces every recorded reward by 1, "low_box" by 1 where no low box
+    lies within low_box_distance m ahead (see SamplesConfig)."""
+    if target not in ("reward", "survival", "low_box"):
+      raise ValueError(f"samples target must be 'reward', 'survival' or 'low_box', got {target!r}")
+    if target == "low_box" and self.low_gap is None:
+      raise ValueError("samples target low_box: this dataset has no low_gap stream (collected before it was "
+                       "recorded); collect it again")
+    reward = {"reward": lambda: self.reward, "survival": lambda: np.ones_like(self.reward),
+              "low_box": lambda: D.low_box_clear(self.low_gap, low_box_distance)}[target]()
     return D.window_samples(self.frame_ep, self.frame_t, reward, self.ep_start, self.ep_length, self.ep_outcome,
                             n, m, failure_reward, pad_start)
 
@@ -307,7 +329,8 @@ def load_dataset(folder: str | os.PathLike) -> SelectorData:
   return SelectorData(meta=meta, reward=cat["reward"].astype(np.float32), ep_start=ep_start, ep_length=ep_length,
                       ep_outcome=cat["ep_outcome"], ep_val=cat["ep_val"].astype(bool),
                       ep_obstacle_height=cat["ep_obstacle_height"], frame_ep=cat["frame_ep"].astype(np.int64),
-                      frame_t=cat["frame_t"].astype(np.int64), features=feats)
+                      frame_t=cat["frame_t"].astype(np.int64), features=feats,
+                      low_gap=cat["low_gap"].astype(np.float32) if "low_gap" in cat else None)
 
 
 def collection_metadata(cfg, seed: int, files: dict[str, str | None], wall_s: float) -> dict:
@@ -385,7 +408,7 @@ def collect_to_folder(cfg, out_dir, device: str = "auto", seed: int = 0, log=pri
     avoid = AvoidPolicy(avoid_file, device=env.device)
     avoid.check_fits(env.get_observations(), env.num_actions)
     driver = AvoidDriving(parkour, avoid)
-  collector = SelectorCollector(env, driver, extractors, clock, cfg.chunk_steps)
+  collector = SelectorCollector(env, driver, extractors, clock, cfg.chunk_steps, cfg.low_box_height)
 
   def progress(done, total):
     log(f"collect: {done}/{total} steps x {env.num_envs} worlds ({time.monotonic() - t0:.0f} s)")

@@ -43,6 +43,9 @@ class CollectConfig:
   refresh_every: int = bounded(5, 1, 10000)  # frame rate without a depth camera (with one: its update_every)
   val_fraction: float = bounded(0.2, 0.0, 0.99)
   shard_episodes: int = bounded(4096, 1, None)
+  # a box whose top is at most this high (m above the start surface) is "low" in the recorded low_gap stream
+  # (samples.target low_box): under the avoid policy's ray fan, as the oracle's low_height
+  low_box_height: float = bounded(0.25, 0.0, 2.0)
 
   def __post_init__(self):
     bad = [k for k in self.inputs if k not in INPUTS]
@@ -56,8 +59,12 @@ class SamplesConfig:
   failure_reward: float = 0.0  # reward of the steps missing after a failure (the parkour reward's floor)
   pad_start: bool = True  # early-episode windows padded with the first frame (what the runtime sees)
   # "reward": the mean of the next m rewards (Eq. 19); "survival": of a reward of 1 per step the episode
-  # still runs (failure_reward after a failure), i.e. the share of the next m steps the driver survives
-  target: str = choice("reward", ("reward", "survival"))
+  # still runs (failure_reward after a failure), i.e. the share of the next m steps the driver survives;
+  # "low_box": of 1 per step with no low box (collect.low_box_height) within low_box_distance m ahead, a label
+  # the collector computes from the terrain (privileged at training only): the avoid-first oracle's rule
+  # (selector.runtime.OracleSelector, prefer avoid) learnt from what the robot sees
+  target: str = choice("reward", ("reward", "survival", "low_box"))
+  low_box_distance: float = bounded(1.5, 0.0, 20.0)  # m, with target low_box
 
 
 @dataclasses.dataclass(frozen=True)

@@ -121,6 +121,13 @@ def window_samples(frame_ep: np.ndarray, frame_t: np.ndarray, reward: np.ndarray
                  episode=frame_ep[keep])
 
 
+def low_box_clear(low_gap: np.ndarray, distance: float) -> np.ndarray:
+  """(S,) float32 per-step stream of the "low_box" target: 1 where no low box lies within `distance` m ahead
+  (low_gap >= distance, or inf: the nearest box ahead is tall or there is none), 0 where one does (or the base
+  is beside or on it: negative gap). Its mean over the horizon is the share of the next m steps clear of one."""
+  return (np.asarray(low_gap, dtype=np.float64) >= float(distance)).astype(np.float32)
+
+
 def window_indices(anchor: np.ndarray, first: np.ndarray, n: int) -> np.ndarray:
   """(M, n) frame indices of each window, oldest first, the episode's first frame repeated where the
   window reaches before the episode start (works for numpy and torch integer arrays)."""

@@ -269,6 +269,15 @@ def next_box_gap(x_start: torch.Tensor, x_end: torch.Tensor, active: torch.Tenso
   return gap.gather(1, nearest[:, None]).squeeze(1), nearest
 
 
+def low_box_gap(x_start: torch.Tensor, x_end: torch.Tensor, active: torch.Tensor, low: torch.Tensor,
+                x: torch.Tensor) -> torch.Tensor:
+  """(E,) next_box_gap where the nearest box ahead is low (`low` (E, K): its top at most the avoid policy's
+  ray fan), inf where it is not or no box lies ahead: the oracle's avoid-first rule hands over iff this is
+  below its lookahead."""
+  gap, nearest = next_box_gap(x_start, x_end, active, x)
+  return torch.where(low.gather(1, nearest[:, None]).squeeze(1), gap, torch.full_like(gap, math.inf))
+
+
 class OracleSelector(SwitchingRuntime):
   """Knows each world's terrain (the env's terrain bank) and whether the next obstacle is climbable."""
 

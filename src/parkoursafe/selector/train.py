@@ -85,7 +85,7 @@ class CellData:
     if cell.input not in data.features:
       raise KeyError(f"the dataset has no input {cell.input!r}; it holds {sorted(data.features)}")
     sc = cfg.samples
-    s = data.samples(cell.n, sc.horizon, sc.failure_reward, sc.pad_start, sc.target)
+    s = data.samples(cell.n, sc.horizon, sc.failure_reward, sc.pad_start, sc.target, sc.low_box_distance)
     val = data.ep_val[s.episode]
     self.n = cell.n
     self.frames = torch.from_numpy(data.features[cell.input]).to(device)

@@ -281,16 +281,24 @@ def student_config_for_teacher(cfg: StudentConfig, teacher) -> StudentConfig:
 
 def distillation_loss(actions: torch.Tensor, teacher_actions: torch.Tensor, yaw: torch.Tensor,
                       yaw_target: torch.Tensor, yaw_weight: float = 1.0, label_clip: float | None = None,
-                      yaw_mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+                      yaw_mask: torch.Tensor | None = None,
+                      action_mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
   """Extreme Parkour's DAgger loss (algorithms/ppo.py ``update_depth_actor``): the batch mean of the
   L2 norm of the action error, plus yaw_weight times that of the yaw error. Returns (total, action, yaw).
 
   `label_clip`: the teacher's actions are clipped to [-label_clip, label_clip] first, as the env
   executes them. `yaw_mask` (N,): the yaw term averages over these rows only (EP scores the yaw
-  at the frames where the encoder stepped); with none of them, the yaw term is 0."""
+  at the frames where the encoder stepped); with none of them, the yaw term is 0. `action_mask` (N,):
+  the action term averages over these rows only (the rows the student drives: rl/runners/lead_in.py);
+  with none of them, it is 0."""
   if label_clip is not None:
     teacher_actions = teacher_actions.clamp(-label_clip, label_clip)
-  action_loss = torch.linalg.vector_norm(actions - teacher_actions, dim=1).mean()
+  action_err = torch.linalg.vector_norm(actions - teacher_actions, dim=1)
+  if action_mask is None:
+    action_loss = action_err.mean()
+  else:
+    m = action_mask.to(action_err.dtype)
+    action_loss = (action_err * m).sum() / m.sum().clamp(min=1.0)
   yaw_err = torch.linalg.vector_norm(yaw - yaw_target, dim=1)
   if yaw_mask is None:
     yaw_loss = yaw_err.mean()

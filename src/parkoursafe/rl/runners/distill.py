@@ -16,6 +16,10 @@ steps for every world, and between them for worlds just reset, on those rows alo
 one encoder pass per frame delivered, and the values are exactly those of the runtime
 (:class:`~parkoursafe.rl.models.student.ParkourPolicy`).
 
+With ``lead_in`` (:mod:`parkoursafe.rl.runners.lead_in`) some episodes start under the avoid policy, which
+hands the robot to the student in front of a box, as the avoid-first system does; the loss scores only the
+steps the student drives.
+
 :class:`DistillRunner` follows PPOLagrangianRunner's conventions: ``learn(n, max_minutes)``,
 atomic checkpoints ``model_<k>.pt`` (format ``parkoursafe.depth_student``) with the optimizer, the
 recurrent state, the env state and the RNG, so a resumed run equals an uninterrupted one bit for bit
@@ -43,6 +47,7 @@ import torch
 from parkoursafe.config import bounded, choice, from_dict, to_dict
 from parkoursafe.rl.runners import distributed
 from parkoursafe.rl.checkpoint import CheckpointError, atomic_save, capture_rng_state, file_sha256, restore_rng_state
+from parkoursafe.rl.runners.lead_in import AvoidLeadIn, AvoidLeadInConfig
 from parkoursafe.rl.runners.runner import LearnSummary, NonFiniteError, nonfinite_parameters, seed_everything
 from parkoursafe.rl.runners.stop import StopOnSignal
 from parkoursafe.rl.models.student import (STUDENT_CHECKPOINT_FORMAT, STUDENT_CHECKPOINT_VERSION, StudentActor,
@@ -71,6 +76,9 @@ class DistillConfig:
   save_interval: int = bounded(50, 1, None)
   print_progress: bool = True
   student: StudentConfig = dataclasses.field(default_factory=StudentConfig)
+  # episodes that start under the avoid policy and are handed to the student before a box (the avoid-first
+  # system's hand-over; rl/runners/lead_in.py). Off by default.
+  lead_in: AvoidLeadInConfig = dataclasses.field(default_factory=AvoidLeadInConfig)
 
 
 def load_teacher(path: str | os.PathLike, obs, device) -> tuple[torch.nn.Module, dict]:
@@ -167,6 +175,7 @@ class DistillRunner:
     distributed.broadcast_module(self.actor)
     self.optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.learning_rate)
     self.hidden, self.latent_yaw = self.actor.initial_state(env.num_envs, self.device)
+    self.lead_in = AvoidLeadIn(cfg.lead_in, env, self.device, self.rank) if cfg.lead_in.enabled else None
     self._beta_gen = torch.Generator(device=self.device)  # its own stream: beta's draws move no other RNG
     self._beta_gen.manual_seed(cfg.seed + 7919 * self.rank)
     self.current_learning_iteration = 0
@@ -206,16 +215,22 @@ class DistillRunner:
     frozen = [p for n, p in actor.named_parameters() if not n.startswith("depth_encoder.")] if warm_up else []
     latent_dim = actor.latent_dim
     action_loss, yaw_err, latent_err, yaw_rows, in_chunk = zero.clone(), zero.clone(), zero.clone(), zero.clone(), 0
+    lead_in = self.lead_in
+    avoid_steps = zero.clone()
     for t in range(steps):
       teacher_actions = self._labels(obs)
       fresh = obs["depth_fresh"]
       self._encode(obs, fresh)
       actions, yaw = actor.act(obs["proprio"], obs["history"], obs["goal_direction"], self.latent_yaw)
-      _, la, _ = distillation_loss(actions, teacher_actions, yaw, obs["proprio"][:, a:b], label_clip=self.label_clip)
+      # under a lead-in the avoid policy drives some worlds: the loss scores the student's rows only
+      student_rows = None if lead_in is None else ~lead_in.update()
+      _, la, _ = distillation_loss(actions, teacher_actions, yaw, obs["proprio"][:, a:b], label_clip=self.label_clip,
+                                   action_mask=student_rows)
       yaw_norm = torch.linalg.vector_norm(yaw - obs["proprio"][:, a:b], dim=1)
+      scored = fresh if student_rows is None else fresh & student_rows
       action_loss = action_loss + la
-      yaw_err = yaw_err + (yaw_norm * fresh).sum()
-      yaw_rows = yaw_rows + fresh.sum()
+      yaw_err = yaw_err + (yaw_norm * scored).sum()
+      yaw_rows = yaw_rows + scored.sum()
       if cfg.latent_weight > 0:
         with torch.no_grad():
           scan_latent = self.teacher.scan_encoder(obs[self.teacher.roles["scan"]])
@@ -229,7 +244,12 @@ class DistillRunner:
         stepped = torch.where(teacher_rows, teacher_actions, actions.detach())
       else:
         stepped = actions.detach()
+      if lead_in is not None:
+        stepped = torch.where(student_rows[:, None], stepped, lead_in.act(obs))
+        avoid_steps = avoid_steps + (~student_rows).sum()
       obs, _, dones, extras = env.step(stepped)
+      if lead_in is not None:
+        lead_in.start(dones.bool())
       info = extras["episode_end"]
       d = info["done"].float()
       ends += torch.stack([d.sum(), (d * info["waypoint_fraction"]).sum(), (d * info["success"].float()).sum(),
@@ -259,6 +279,8 @@ class DistillRunner:
       ends = red[3:]
     stats = {"loss/action": float(sums["action"] / steps), "loss/yaw": float(sums["yaw"] / steps),
              "loss/latent": float(sums["latent"] / steps), "dagger/beta": beta}
+    if lead_in is not None:  # this rank's share of world-steps driven by the avoid policy
+      stats["lead_in/avoid_share"] = float(avoid_steps) / (steps * env.num_envs)
     n_end = float(ends[0])
     if n_end > 0:
       stats.update({"episode/count": n_end, "episode/waypoint_fraction": float(ends[1]) / n_end,
@@ -349,6 +371,8 @@ class DistillRunner:
       "distill_cfg": to_dict(self.cfg), "teacher": dict(self.teacher_info), "num_envs": int(self.env.num_envs),
       "action_clip": self.label_clip,
       "env_state": self.env.state_dict(), "rng_state": capture_rng_state(),
+      "lead_in_state": None if self.lead_in is None else self.lead_in.state_dict(),
+      "lead_in": None if self.lead_in is None else self.lead_in.record,
       "run_config": self.run_config,  # the script's typed config: a resume is checked against it
     }
 
@@ -382,4 +406,8 @@ class DistillRunner:
         self._beta_gen.set_state(data["beta_rng_state"].cpu())
       self.env.load_state_dict(data["env_state"])
       restore_rng_state(data["rng_state"])
+      if self.lead_in is not None:
+        if data.get("lead_in_state") is None:
+          raise CheckpointError(f"checkpoint {path} was written without distill.lead_in: it cannot resume this run")
+        self.lead_in.load_state_dict(data["lead_in_state"])
     self.tot_steps = int(data.get("tot_steps", 0))
