@@ -77,7 +77,7 @@ class SelectorCollector:
 
   def __init__(self, env, parkour, extractors: dict[str, FeatureExtractor], clock: RefreshClock,
                chunk_steps: int = 100, low_box_height: float = 0.25):
-    from parkoursafe.selector.runtime import box_tops
+    from parkoursafe.terrain.ahead import box_tops
 
     if not extractors:
       raise ValueError("the collector needs at least one input feature")
@@ -90,7 +90,7 @@ class SelectorCollector:
 
   def low_gap(self) -> torch.Tensor:
     """(N,) m from each base to the nearest box ahead if that box is low, else inf."""
-    from parkoursafe.selector.runtime import low_box_gap
+    from parkoursafe.terrain.ahead import low_box_gap
 
     terrain = self.env.sim.world_terrain
     return low_box_gap(*(b[terrain] for b in self._boxes), self.env.base_pos[:, 0])
@@ -159,7 +159,7 @@ class SelectorCollector:
 # ------------------------------------------------------------------------------------------ shards
 def obstacle_heights(bank) -> np.ndarray:
   """(B,) highest box top above the start surface per bank terrain (0 without boxes)."""
-  from parkoursafe.selector.runtime import box_tops
+  from parkoursafe.terrain.ahead import box_tops
 
   t = bank.to_torch("cpu")
   tops = box_tops(t["quat"], t["pos"], t["half"]) - t["start_height"][:, None]

@@ -59,7 +59,7 @@ class AvoidLeadIn:
   def __init__(self, cfg: AvoidLeadInConfig, env, device, rank: int = 0):
     from parkoursafe import resources
     from parkoursafe.rl.models.policies import AvoidPolicy
-    from parkoursafe.selector.runtime import next_box_gap
+    from parkoursafe.terrain.ahead import next_box_gap
 
     obs = env.get_observations()
     if "avoid" not in obs.keys():
