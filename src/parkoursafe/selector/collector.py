@@ -77,16 +77,14 @@ class SelectorCollector:
 
   def __init__(self, env, parkour, extractors: dict[str, FeatureExtractor], clock: RefreshClock,
                chunk_steps: int = 100, low_box_height: float = 0.25):
-    from parkoursafe.terrain.ahead import box_tops
+    from parkoursafe.terrain.ahead import track_boxes
 
     if not extractors:
       raise ValueError("the collector needs at least one input feature")
     self.env, self.parkour, self.extractors, self.clock = env, parkour, extractors, clock
     self.chunk_steps = int(chunk_steps)
-    bank = env.bank.to_torch(env.device)
-    tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
-    self._boxes = (bank["pos"][..., 0] - bank["half"][..., 0], bank["pos"][..., 0] + bank["half"][..., 0],
-                   bank["active"], bank["active"] & (tops <= low_box_height))
+    x_start, x_end, active, tops = track_boxes(env.bank.to_torch(env.device))
+    self._boxes = (x_start, x_end, active, active & (tops <= low_box_height))
 
   def low_gap(self) -> torch.Tensor:
     """(N,) m from each base to the nearest box ahead if that box is low, else inf."""

@@ -46,7 +46,7 @@ from tensordict import TensorDict
 
 from parkoursafe.selector.features import FeatureExtractor, RefreshClock
 
-from parkoursafe.terrain.ahead import box_tops, low_box_gap, next_box_gap  # noqa: F401 (re-exported)
+from parkoursafe.terrain.ahead import box_tops, low_box_gap, next_box_gap, track_boxes  # noqa: F401 (re-exported)
 
 PARKOUR, AVOID = 0, 1
 PREFERENCES = ("parkour", "avoid")  # the policy a switch runs by default
@@ -270,12 +270,9 @@ class OracleSelector(SwitchingRuntime):
     self.env, self.climbable_height, self.lookahead = env, float(climbable_height), float(lookahead)
     self.prefer, self.low_height, self.hand_back_after = prefer, float(low_height), float(hand_back_after)
     bank = env.bank.to_torch(env.device)
-    tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
+    self.x_start, self.x_end, self.active_box, tops = track_boxes(bank)
     self.infeasible = bank["active"] & (tops > self.climbable_height)  # (B, K)
     self.low = bank["active"] & (tops <= self.low_height)  # (B, K): under the avoid policy's ray fan
-    self.active_box = bank["active"]
-    self.x_start = bank["pos"][..., 0] - bank["half"][..., 0]
-    self.x_end = bank["pos"][..., 0] + bank["half"][..., 0]
 
   def _nearest_box_within_lookahead(self, kind: torch.Tensor, past_far_edge: float = 0.0) -> torch.Tensor:
     """(N,) bool: the nearest box ahead lies within lookahead and is of `kind` ((B, K) per terrain bank

@@ -33,3 +33,11 @@ def low_box_gap(x_start: torch.Tensor, x_end: torch.Tensor, active: torch.Tensor
   below its lookahead."""
   gap, nearest = next_box_gap(x_start, x_end, active, x)
   return torch.where(low.gather(1, nearest[:, None]).squeeze(1), gap, torch.full_like(gap, math.inf))
+
+
+def track_boxes(bank: dict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+  """(B, K) near-edge x, far-edge x, active flag and top above the start surface of every box of every
+  terrain, from `TerrainBank.to_torch()`: the tracks run along +x."""
+  x, half = bank["pos"][..., 0], bank["half"][..., 0]
+  tops = box_tops(bank["quat"], bank["pos"], bank["half"]) - bank["start_height"][:, None]
+  return x - half, x + half, bank["active"], tops

@@ -59,7 +59,7 @@ class AvoidLeadIn:
   def __init__(self, cfg: AvoidLeadInConfig, env, device, rank: int = 0):
     from parkoursafe import resources
     from parkoursafe.rl.models.policies import AvoidPolicy
-    from parkoursafe.terrain.ahead import next_box_gap
+    from parkoursafe.terrain.ahead import next_box_gap, track_boxes
 
     obs = env.get_observations()
     if "avoid" not in obs.keys():
@@ -72,9 +72,7 @@ class AvoidLeadIn:
     self.policy.check_fits(obs, env.num_actions)
     self._gap = next_box_gap
     bank = env.bank.to_torch(self.device)
-    self.x_start = bank["pos"][..., 0] - bank["half"][..., 0]
-    self.x_end = bank["pos"][..., 0] + bank["half"][..., 0]
-    self.active = bank["active"]
+    self.x_start, self.x_end, self.active, _ = track_boxes(bank)
     kind_ok = torch.tensor([k in cfg.kinds for k in env.bank.kinds], device=self.device)
     self.kind_ok = kind_ok[bank["kind_id"]]  # (B,)
     self.gen = torch.Generator(device=self.device)
