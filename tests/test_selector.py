@@ -18,7 +18,8 @@ from parkoursafe.selector.config import Cell, GridConfig, grid_cells, parse_cell
 from parkoursafe.selector.features import FeatureExtractor
 from parkoursafe.selector.predictors import LSTMPredictor, MLPPredictor, make_predictor
 from parkoursafe.selector.runtime import (HandoverGate, ReachAvoidSelector, WindowBuffer, avoid_first_rule, blend_weight,
-                                         box_tops, hysteresis_rule)
+                                         hysteresis_rule)
+from parkoursafe.terrain.ahead import box_tops
 from parkoursafe.selector.train import choose_threshold
 
 

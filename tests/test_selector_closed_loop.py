@@ -82,7 +82,7 @@ def test_low_box_validation_suite_holds_three_eighths_low_boxes_and_no_table_tra
   """mixed_val_low (theta of the avoid-first selectors): 3 of 8 levels are 0.2 m boxes, the rest mixed's other
   heights, and none of its boxes (x, width, height) is one of mixed's or mixed_val's."""
   from parkoursafe.eval.config import load_suite
-  from parkoursafe.selector.runtime import box_tops
+  from parkoursafe.terrain.ahead import box_tops
   from parkoursafe.terrain.bank import TerrainBank
 
   def boxes(name):

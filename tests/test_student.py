@@ -580,7 +580,7 @@ def test_student_lead_in_steps_the_avoid_policy_then_the_student(configs, tmp_pa
   from parkoursafe.config import load
   from parkoursafe.envs.parkour import ParkourEnv
   from parkoursafe.rl.runners.distill import DistillRunner, load_teacher
-  from parkoursafe.selector.runtime import next_box_gap
+  from parkoursafe.terrain.ahead import next_box_gap
 
   mod = load_script()
   teacher = mod.main(["--phase", "teacher", "--config", str(configs / "teacher.yaml"), "--device", "cpu",

@@ -263,7 +263,7 @@ def box_gap_ahead(bank, terrain: np.ndarray, x: np.ndarray) -> np.ndarray:
   """(E,) m from x to the near edge of the nearest active box of track `terrain` whose far edge lies
   ahead of x (negative: x is beside or on that box), as the oracle measures it; NaN where x is NaN or no
   box lies ahead."""
-  from parkoursafe.selector.runtime import next_box_gap
+  from parkoursafe.terrain.ahead import next_box_gap
 
   t = lambda a: torch.as_tensor(np.asarray(a, dtype=np.float64))  # noqa: E731
   x_mid, x_half = bank.pos[terrain, :, 0], bank.half[terrain, :, 0]

@@ -32,6 +32,7 @@ from parkoursafe import resources
 from parkoursafe.config import to_dict
 from parkoursafe.selector import dataset as D
 from parkoursafe.selector.features import FeatureExtractor, RefreshClock
+from parkoursafe.terrain.ahead import box_tops, low_box_gap, track_boxes
 
 DATASET_FORMAT = "parkoursafe.selector_dataset"
 DATASET_VERSION = 1
@@ -46,7 +47,7 @@ class Rollout:
   failed: np.ndarray  # (N, T) bool
   success: np.ndarray  # (N, T) bool
   terrain: np.ndarray  # (N, T) int64 terrain index of the observation's world
-  low_gap: np.ndarray  # (N, T) float32 m to the nearest box ahead if it is low, inf otherwise (runtime.low_box_gap)
+  low_gap: np.ndarray  # (N, T) float32 m to the nearest box ahead if it is low, inf otherwise (terrain.ahead.low_box_gap)
   frame_world: np.ndarray  # (F,) int64
   frame_step: np.ndarray  # (F,) int64 global step index (0 .. T-1)
   features: dict[str, np.ndarray]  # kind -> (F, dim) float32
@@ -77,8 +78,6 @@ class SelectorCollector:
 
   def __init__(self, env, parkour, extractors: dict[str, FeatureExtractor], clock: RefreshClock,
                chunk_steps: int = 100, low_box_height: float = 0.25):
-    from parkoursafe.terrain.ahead import track_boxes
-
     if not extractors:
       raise ValueError("the collector needs at least one input feature")
     self.env, self.parkour, self.extractors, self.clock = env, parkour, extractors, clock
@@ -88,8 +87,6 @@ class SelectorCollector:
 
   def low_gap(self) -> torch.Tensor:
     """(N,) m from each base to the nearest box ahead if that box is low, else inf."""
-    from parkoursafe.terrain.ahead import low_box_gap
-
     terrain = self.env.sim.world_terrain
     return low_box_gap(*(b[terrain] for b in self._boxes), self.env.base_pos[:, 0])
 
@@ -157,8 +154,6 @@ class SelectorCollector:
 # ------------------------------------------------------------------------------------------ shards
 def obstacle_heights(bank) -> np.ndarray:
   """(B,) highest box top above the start surface per bank terrain (0 without boxes)."""
-  from parkoursafe.terrain.ahead import box_tops
-
   t = bank.to_torch("cpu")
   tops = box_tops(t["quat"], t["pos"], t["half"]) - t["start_height"][:, None]
   return torch.where(t["active"], tops, torch.zeros_like(tops)).amax(dim=1).clamp_min(0).numpy()

@@ -45,8 +45,7 @@ import torch
 from tensordict import TensorDict
 
 from parkoursafe.selector.features import FeatureExtractor, RefreshClock
-
-from parkoursafe.terrain.ahead import box_tops, low_box_gap, next_box_gap, track_boxes  # noqa: F401 (re-exported)
+from parkoursafe.terrain.ahead import next_box_gap, track_boxes
 
 PARKOUR, AVOID = 0, 1
 PREFERENCES = ("parkour", "avoid")  # the policy a switch runs by default

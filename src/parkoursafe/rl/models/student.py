@@ -279,6 +279,14 @@ def student_config_for_teacher(cfg: StudentConfig, teacher) -> StudentConfig:
                              velocity_dim=int(teacher.velocity_dim), estimator_dims=est, mlp_dims=mlp_dims)
 
 
+def masked_mean(x: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+  """Mean of (N,) `x` over the rows in `mask` (all rows without one); 0 where the mask holds none."""
+  if mask is None:
+    return x.mean()
+  m = mask.to(x.dtype)
+  return (x * m).sum() / m.sum().clamp(min=1.0)
+
+
 def distillation_loss(actions: torch.Tensor, teacher_actions: torch.Tensor, yaw: torch.Tensor,
                       yaw_target: torch.Tensor, yaw_weight: float = 1.0, label_clip: float | None = None,
                       yaw_mask: torch.Tensor | None = None,
@@ -293,18 +301,8 @@ def distillation_loss(actions: torch.Tensor, teacher_actions: torch.Tensor, yaw:
   with none of them, it is 0."""
   if label_clip is not None:
     teacher_actions = teacher_actions.clamp(-label_clip, label_clip)
-  action_err = torch.linalg.vector_norm(actions - teacher_actions, dim=1)
-  if action_mask is None:
-    action_loss = action_err.mean()
-  else:
-    m = action_mask.to(action_err.dtype)
-    action_loss = (action_err * m).sum() / m.sum().clamp(min=1.0)
-  yaw_err = torch.linalg.vector_norm(yaw - yaw_target, dim=1)
-  if yaw_mask is None:
-    yaw_loss = yaw_err.mean()
-  else:
-    w = yaw_mask.to(yaw_err.dtype)
-    yaw_loss = (yaw_err * w).sum() / w.sum().clamp(min=1.0)
+  action_loss = masked_mean(torch.linalg.vector_norm(actions - teacher_actions, dim=1), action_mask)
+  yaw_loss = masked_mean(torch.linalg.vector_norm(yaw - yaw_target, dim=1), yaw_mask)
   return action_loss + yaw_weight * yaw_loss, action_loss, yaw_loss
 
 

@@ -22,6 +22,7 @@ import dataclasses
 import torch
 
 from parkoursafe.config import bounded
+from parkoursafe.terrain.ahead import next_box_gap, track_boxes
 
 Range = tuple[float, float]
 
@@ -59,7 +60,6 @@ class AvoidLeadIn:
   def __init__(self, cfg: AvoidLeadInConfig, env, device, rank: int = 0):
     from parkoursafe import resources
     from parkoursafe.rl.models.policies import AvoidPolicy
-    from parkoursafe.terrain.ahead import next_box_gap, track_boxes
 
     obs = env.get_observations()
     if "avoid" not in obs.keys():
@@ -70,7 +70,6 @@ class AvoidLeadIn:
     self.cfg, self.env, self.device = cfg, env, torch.device(device)
     self.policy = AvoidPolicy(resources.resolve(cfg.avoid_policy), device=self.device)
     self.policy.check_fits(obs, env.num_actions)
-    self._gap = next_box_gap
     bank = env.bank.to_torch(self.device)
     self.x_start, self.x_end, self.active, _ = track_boxes(bank)
     kind_ok = torch.tensor([k in cfg.kinds for k in env.bank.kinds], device=self.device)
@@ -95,7 +94,7 @@ class AvoidLeadIn:
   def update(self) -> torch.Tensor:
     """Hands over where the next box came within the drawn distance; returns `driving`."""
     terrain = self.env.sim.world_terrain
-    gap, _ = self._gap(self.x_start[terrain], self.x_end[terrain], self.active[terrain], self.env.base_pos[:, 0])
+    gap, _ = next_box_gap(self.x_start[terrain], self.x_end[terrain], self.active[terrain], self.env.base_pos[:, 0])
     self.driving = lead_in_continues(self.driving, gap, self.handover_at)
     return self.driving
 
