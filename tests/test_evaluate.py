@@ -310,3 +310,24 @@ def test_matplotlib_plots_have_axes(tmp_path):
   assert r.is_file()
   c = plot_curves({"Train/mean_reward": (np.arange(5), np.arange(5.0))}, tmp_path / "curve.png", backend="matplotlib")
   assert c.is_file() and (tmp_path / "curve.csv").read_text().startswith("tag,iteration,value")
+
+
+def test_the_table1_plot_reads_its_committed_gzipped_records(tmp_path):
+  """results/README.md's plot command: bar_chart_from_records on the committed evaluation.json.gz records, which
+  read_record decompresses to the same record as the plain file it was made from."""
+  import gzip
+  import json
+
+  from parkoursafe.eval.report import bar_chart_from_records, read_record
+
+  root = Path(__file__).resolve().parents[1] / "results"
+  rec = root / "table1" / "mixed" / "evaluation.json.gz"
+  plain = tmp_path / "evaluation.json"
+  plain.write_bytes(gzip.decompress(rec.read_bytes()))
+  assert read_record(rec) == read_record(plain) == json.loads(plain.read_text())
+  assert read_record(rec)["suites"]["mixed"]["methods"]["selector"]["summary"]["episodes"] == 1024
+  archive = root / "archive" / "cpu_teacher_clip48_1024_distinct"
+  sources = [(root / "table1" / s / "evaluation.json.gz", ["selector", "avoid_only"]) for s in ("paper_tracks", "mixed")]
+  sources += [(archive / s / "evaluation.json.gz", ["parkour_only", "oracle", "reach_avoid"]) for s in ("paper_tracks", "mixed")]
+  out = bar_chart_from_records(sources, tmp_path / "table1.png")
+  assert out.is_file() and out.stat().st_size > 0

@@ -363,16 +363,25 @@ def bar_chart(results: list[SuiteResult], methods: list[str], path: Path) -> Pat
   return bar_chart_ci(panels, path)
 
 
+def read_record(path: str | Path) -> dict:
+  """A committed JSON record, plain or gzipped (``.json.gz``: the tracked tree keeps large records compressed)."""
+  import gzip
+
+  path = Path(path)
+  text = gzip.decompress(path.read_bytes()).decode() if path.suffix == ".gz" else path.read_text()
+  return json.loads(text)
+
+
 def bar_chart_from_records(sources: list[tuple[str | Path, list[str]]], path: str | Path) -> Path:
   """Table I's bar chart (success rate and completion time per suite, 95 % CIs) from committed
-  evaluation.json files: `sources` = [(evaluation.json, methods to take from it)], in row order; a method
+  evaluation.json(.gz) files: `sources` = [(evaluation.json, methods to take from it)], in row order; a method
   met twice keeps its first record. For tables assembled from several runs (results/README.md)."""
   from parkoursafe.eval.plots import bar_chart_ci
 
   nan = (float("nan"),) * 3
   suites: dict[str, dict[str, dict]] = {}
   for src, methods in sources:
-    rec = json.loads(Path(src).read_text())
+    rec = read_record(src)
     for suite, s in rec["suites"].items():
       for name in methods:
         if name in s["methods"]:
