@@ -26,6 +26,23 @@ def _checkpoints(name: str) -> dict:
 
 CKPT = _checkpoints("paper_deployable.yaml")
 BEST = _checkpoints("default.yaml")
+# The paper's-rule deployable stack (the grid in assets/policies/selector_deployable/, the student's own selectors
+# in assets/policies/selector/) was collected and its thetas closed with the previous depth student (iteration
+# 552); results/archive/deployable_student_it552/ holds its tables and says how to restore it from git. The shipped
+# student (assets/policies/parkour_student/) is its successor, distilled on the avoid-first hand-over.
+PREVIOUS_STUDENT_SHA256 = "3ee71bdab775fe96e73d15b7cf2d629d7f6a0fa35bff768a4130c1e371036254"
+
+
+def test_the_previous_student_is_named_wherever_its_records_are_kept():
+  """The constant above is the student the archive names, not the shipped one, and each model card of the
+  stack it built says so."""
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  assert file_sha256(ROOT / CKPT["parkour"]) != PREVIOUS_STUDENT_SHA256
+  short = PREVIOUS_STUDENT_SHA256[:12]
+  for readme in ("results/archive/deployable_student_it552/README.md", "assets/policies/selector_deployable/README.md",
+                 "assets/policies/selector/README.md"):
+    assert short in (ROOT / readme).read_text(), f"{readme} does not name the student its records were made with"
 
 
 def test_main_job_runs_the_best_system_and_says_which_inputs_are_privileged():
@@ -191,11 +208,10 @@ def test_validation_theta_configs_act_on_the_best_row_of_their_sweep(config_name
 @pytest.mark.parametrize("name, kind, dim, horizon, config", [
     ("lstm_n50_depth_latent", "depth_latent", 32, 200, "train_selector_student.yaml"),
     ("lstm_n50_ray_h400", "ray", 11, 400, "train_selector_student_ray_h400.yaml")])
-def test_the_students_own_selectors_were_collected_and_closed_with_the_shipped_student(name, kind, dim, horizon, config):
+def test_the_students_own_selectors_were_collected_and_closed_with_the_previous_student(name, kind, dim, horizon, config):
   """assets/policies/selector/: the LSTM n = 50 predictors on the depth student's 32-D latent (200-step target)
-  and on the ray fan (400-step target, its own config), trained on data the shipped student collected, each
+  and on the ray fan (400-step target, its own config), trained on data the previous student collected, each
   with the best theta of its own closed loop (mixed_val, the 1.2 m/s gate), which ran that same student."""
-  import hashlib
   import json
 
   from parkoursafe.config import load
@@ -212,17 +228,18 @@ def test_the_students_own_selectors_were_collected_and_closed_with_the_shipped_s
   assert theta == loop["theta"] == best_row(loop["rows"])["theta"]
   assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == 1.2
   meta = json.loads((folder / "dataset_metadata.json").read_text())
-  sha = hashlib.sha256((ROOT / CKPT["parkour"]).read_bytes()).hexdigest()
-  assert meta["policies"]["parkour_policy"]["sha256"] == sha, "collected with the shipped student"
-  assert loop["checkpoints"]["parkour"]["sha256"] == sha, "its closed loop ran the shipped student"
+  sha = PREVIOUS_STUDENT_SHA256
+  assert meta["policies"]["parkour_policy"]["sha256"] == sha, "collected with the previous student"
+  assert loop["checkpoints"]["parkour"]["sha256"] == sha, "its closed loop ran the previous student"
 
 
 def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deployable_system():
   """assets/policies/selector_deployable (paper_deployable.yaml's Table II grid): a theta-only cell is the
   predictor of the cell it names as its source (unchanged since, by sha256) with its own theta; a cell with
-  weights of its own (the depth-image column) was trained on the shipped student's rollouts, stored at half
+  weights of its own (the depth-image column) was trained on the previous student's rollouts, stored at half
   precision. Either way theta is the best row of a closed loop run in the deployable system itself: the
-  shipped student, Depth2Ray's rays for the selector and the avoid policy, the 1.2 m/s gate."""
+  student (the previous one: PREVIOUS_STUDENT_SHA256), Depth2Ray's rays for the selector and the avoid policy,
+  the 1.2 m/s gate."""
   import json
 
   from parkoursafe.eval.closed_loop import best_row
@@ -234,7 +251,7 @@ def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deploy
   grid = ROOT / paper.checkpoints.selector_grid
   cells = sorted(p for p in grid.parent.iterdir() if p.is_dir())
   assert len(cells) >= 6 and grid.parent.name == "selector_deployable"
-  student = file_sha256(ROOT / paper.checkpoints.parkour)
+  student = PREVIOUS_STUDENT_SHA256
   for folder in cells:
     name = folder.name
     _, theta, rec = load_predictor(folder)  # a theta-only cell: checks its source's sha256
@@ -253,13 +270,13 @@ def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deploy
     else:
       assert rec["input"] == "depth_image" and rec["stored_dtype"] == "float16", name
       meta = json.loads((grid.parent / "depth_image_dataset_metadata.json").read_text())
-      assert meta["policies"]["parkour_policy"]["sha256"] == student, f"{name}: not collected with the shipped student"
+      assert meta["policies"]["parkour_policy"]["sha256"] == student, f"{name}: not collected with the previous student"
       assert rec["metrics"]["samples"]["horizon"] == 400, name
     loop = rec["metrics"]["closed_loop"]
     assert theta == result["theta"] == loop["theta"] == best_row(loop["rows"])["theta"], name
     assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == paper.handover_max_speed, name
     used = loop["checkpoints"]
-    assert used["parkour"]["sha256"] == file_sha256(ROOT / paper.checkpoints.parkour), f"{name}: not the shipped student"
+    assert used["parkour"]["sha256"] == student, f"{name}: not the previous student"
     assert used["avoid"]["rays"].startswith("depth2ray"), name
     assert used["selector"]["input"] in ("depth_image", "depth_latent"), f"{name}: switched on privileged rays"
 
@@ -286,13 +303,45 @@ def test_avoid_first_selector_was_collected_by_the_avoid_policy_and_closed_in_it
   train = load(TrainSelectorConfig, ROOT / "configs" / "train_selector_avoid_first.yaml")
   assert train.collect.driver == "avoid" and train.samples.target == "survival"
   assert rec["metrics"]["samples"] == {"horizon": train.samples.horizon, "failure_reward": 0.0, "pad_start": True,
-                                       "target": "survival"}
+                                       "target": "survival", "low_box_distance": train.samples.low_box_distance}
   loop = rec["metrics"]["closed_loop"]
   assert theta == loop["theta"] == best_row(loop["rows"])["theta"]
   assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] is None
-  assert loop["eval_config"].endswith("paper_deployable_avoid_first.yaml")
+  # the loop ran this system: the same parkour, avoid and Depth2Ray files (by sha256; the loop's config named
+  # the student by the path it was trained to), the avoid policy on Depth2Ray's rays, no gate
+  used = loop["checkpoints"]
+  for key in ("parkour", "avoid", "depth2ray"):
+    assert used[key]["sha256"] == file_sha256(ROOT / getattr(cfg.checkpoints, key)), key
+  assert used["avoid"]["rays"].startswith("depth2ray") and used["selector"]["driver"] == "avoid"
   meta = json.loads((folder.parent / "dataset_metadata.json").read_text())
   assert meta["config"]["driver"] == "avoid"
   assert meta["policies"]["parkour_policy"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.parkour)
   assert meta["policies"]["avoid_policy"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.avoid)
   assert loop["checkpoints"]["parkour"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.parkour)
+
+
+def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_over():
+  """assets/policies/parkour_student/: eval_by_level.md is the comparison of its eval.json (both policies on the
+  same 1024 worlds), the model card's counts are that comparison's, and the deployable file is the record's
+  checkpoint at half precision, distilled with the lead-in of the shipped avoid policy."""
+  import json
+
+  from parkoursafe.eval.student_compare import comparison_markdown, kind_rows, level_rows
+  from parkoursafe.rl.checkpoint import file_sha256
+  from parkoursafe.rl.models.student import load_student_checkpoint
+
+  folder = ROOT / "assets" / "policies" / "parkour_student"
+  res = json.loads((folder / "eval.json").read_text())
+  assert res["student"]["episodes"] == res["teacher"]["episodes"] >= 1000
+  assert (folder / "eval_by_level.md").read_text() == comparison_markdown(res)
+  levels, kinds = level_rows(res), kind_rows(res)
+  met = sum(r["meets"] for r in levels)
+  card = (folder / "README.md").read_text()
+  assert f"**{met} of {len(levels)}**" in card and all(k["meets"] for k in kinds)
+  assert res["student_checkpoint_sha256"] == file_sha256(folder / "student.pt"), "eval.json is not this file's"
+  data = load_student_checkpoint(folder / "student.pt", map_location="cpu")
+  assert data["stored_dtype"] == "float16" and data["iter"] == int(res["student_checkpoint"].split("_")[-1][:-3])
+  lead_in = data["distill_cfg"]["lead_in"]
+  assert lead_in["fraction"] > 0 and lead_in["kinds"] == ["obstacle_track"]
+  assert data["teacher"]["sha256"] == res["teacher_checkpoint"]["sha256"] == file_sha256(
+    ROOT / "assets" / "policies" / "parkour_teacher_clip48_cpu" / "policy.pt")

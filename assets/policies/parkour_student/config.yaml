@@ -1,8 +1,8 @@
-# configs/train_parkour_student.yaml (the same file)
-# set on the command line: env.num_envs=64
+# configs/train_parkour_student_handover.yaml with its bases merged in
+# base chain: configs/train_parkour_student_handover.yaml -> configs/train_parkour_student_gpu.yaml -> configs/train_parkour_student.yaml
 iterations: 3000
 env:
-  num_envs: 64
+  num_envs: 2048
   seed: 0
   sim:
     pd: {kp: 40.0, kd: 1.0, action_scale: 0.25}
@@ -34,7 +34,7 @@ env:
         goal_x: 8.0
         waypoint_on_box: false
   task: {episode_length_s: 20.0, timer_randomization_s: 0.0, max_roll: 1.5, max_pitch: 1.5,
-    min_base_height: 0.12, terminate_on_trunk_contact: false}
+    min_base_height: 0.12, terminate_on_trunk_contact: false, heading_target_range: 0.0}
   parkour:
     reach_radius: 0.2
     reach_delay_s: 0.1
@@ -73,7 +73,7 @@ env:
     latency: 1
     noise_std: 0.0
     dropout_prob: 0.0
-  obs: {use_depth: true}
+  obs: {use_depth: true, use_rays: true}
 distill:
   seed: 0
   num_steps_per_env: 120
@@ -83,8 +83,8 @@ distill:
   yaw_weight: 1.0
   teacher_latent: history
   init_from_teacher: true
-  teacher_steps_iterations: 15
-  beta_decay_iterations: 100
+  teacher_steps_iterations: 5
+  beta_decay_iterations: 40
   latent_weight: 1.0
   save_interval: 50
   print_progress: true
@@ -103,3 +103,8 @@ distill:
     yaw_scale: 1.5
     yaw_source: goal_corrected
     activation: elu
+  lead_in:
+    avoid_policy: assets/policies/avoid/policy.pt
+    kinds: [obstacle_track]
+    fraction: 0.75
+    handover_distance: [1.0, 3.0]
