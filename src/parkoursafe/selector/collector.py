@@ -32,7 +32,7 @@ from parkoursafe import resources
 from parkoursafe.config import to_dict
 from parkoursafe.selector import dataset as D
 from parkoursafe.selector.features import FeatureExtractor, RefreshClock
-from parkoursafe.terrain.ahead import box_tops, low_box_gap, track_boxes
+from parkoursafe.terrain.ahead import low_box_gap, track_boxes
 
 DATASET_FORMAT = "parkoursafe.selector_dataset"
 DATASET_VERSION = 1
@@ -154,9 +154,8 @@ class SelectorCollector:
 # ------------------------------------------------------------------------------------------ shards
 def obstacle_heights(bank) -> np.ndarray:
   """(B,) highest box top above the start surface per bank terrain (0 without boxes)."""
-  t = bank.to_torch("cpu")
-  tops = box_tops(t["quat"], t["pos"], t["half"]) - t["start_height"][:, None]
-  return torch.where(t["active"], tops, torch.zeros_like(tops)).amax(dim=1).clamp_min(0).numpy()
+  _, _, active, tops = track_boxes(bank.to_torch("cpu"))
+  return torch.where(active, tops, torch.zeros_like(tops)).amax(dim=1).clamp_min(0).numpy()
 
 
 def write_dataset(rollout: Rollout, out_dir: str | os.PathLike, val_fraction: float, seed: int, metadata: dict,

@@ -270,8 +270,8 @@ class OracleSelector(SwitchingRuntime):
     self.prefer, self.low_height, self.hand_back_after = prefer, float(low_height), float(hand_back_after)
     bank = env.bank.to_torch(env.device)
     self.x_start, self.x_end, self.active_box, tops = track_boxes(bank)
-    self.infeasible = bank["active"] & (tops > self.climbable_height)  # (B, K)
-    self.low = bank["active"] & (tops <= self.low_height)  # (B, K): under the avoid policy's ray fan
+    self.infeasible = self.active_box & (tops > self.climbable_height)  # (B, K)
+    self.low = self.active_box & (tops <= self.low_height)  # (B, K): under the avoid policy's ray fan
 
   def _nearest_box_within_lookahead(self, kind: torch.Tensor, past_far_edge: float = 0.0) -> torch.Tensor:
     """(N,) bool: the nearest box ahead lies within lookahead and is of `kind` ((B, K) per terrain bank
