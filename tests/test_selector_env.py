@@ -355,6 +355,8 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   assert r["samples"] == {"horizon": 10, "failure_reward": cfg["samples"]["failure_reward"], "pad_start": True,
                           "target": "reward", "low_box_distance": 1.5}
   assert r["driver"] == "parkour"
+  # a depth-latent cell names the student whose latents it learned from (the runtime refuses another student)
+  assert r["latent_student_sha256"] == meta["policies"]["parkour_policy"]["sha256"]
   cell = run / "cells" / "lstm_n3_depth_latent"
   for f in ("checkpoint.pt", "predictor.pt", "result.json"):
     assert (cell / f).is_file(), f
@@ -365,6 +367,7 @@ def test_collect_train_cell_and_theta_end_to_end(tmp_path, policy_files, env):
   # resume the run with another cell on the same dataset (no recollection), then drive the env with it
   out2 = mod.main(common + ["--resume", str(run), "--cell", "model=mlp,n=3,input=depth_image"])
   assert out2["dataset"] == str(ds) and out2["results"][0]["status"] == "done"
+  assert "latent_student_sha256" not in out2["results"][0]  # depth images mean the same to any student
   table = (run / "results.md").read_text()
   assert "lstm | 3 | depth_latent | done" in table and "mlp | 3 | depth_image | done" in table
   predictor, theta, record = load_predictor(run / "cells" / "mlp_n3_depth_image" / "predictor.pt")

@@ -322,8 +322,10 @@ def test_avoid_first_selector_was_collected_by_the_avoid_policy_and_closed_in_it
 
 def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_over():
   """assets/policies/parkour_student/: eval_by_level.md is the comparison of its eval.json (both policies on the
-  same 1024 worlds), the model card's counts are that comparison's, and the deployable file is the record's
-  checkpoint at half precision, distilled with the lead-in of the shipped avoid policy."""
+  same worlds, at least 1000 of them), the model card's counts are that comparison's, and the deployable file is
+  the record's checkpoint at half precision, distilled with the lead-in of the shipped avoid policy by the
+  config.yaml beside it."""
+  import dataclasses
   import json
 
   from parkoursafe.eval.student_compare import comparison_markdown, kind_rows, level_rows
@@ -345,3 +347,11 @@ def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_ove
   assert lead_in["fraction"] > 0 and lead_in["kinds"] == ["obstacle_track"]
   assert data["teacher"]["sha256"] == res["teacher_checkpoint"]["sha256"] == file_sha256(
     ROOT / "assets" / "policies" / "parkour_teacher_clip48_cpu" / "policy.pt")
+  # config.yaml is the run's: its distill block is the file's, and it drew every kind and level alike (the card's
+  # reason for the lowest steps)
+  from parkoursafe.cli.train_parkour import TrainParkourStudentConfig
+  from parkoursafe.config import load
+
+  cfg = load(TrainParkourStudentConfig, folder / "config.yaml")
+  assert json.loads(json.dumps(dataclasses.asdict(cfg.distill))) == json.loads(json.dumps(data["distill_cfg"]))
+  assert not cfg.env.curriculum.enabled and "every level alike" in card.lower()

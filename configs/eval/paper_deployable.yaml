@@ -1,7 +1,7 @@
 # The fully deployable system with the paper's switching rule: every policy reads only what the robot has
 # (depth camera, proprioception, the goal). The shipped deployable system is the avoid-first one
-# (paper_deployable_avoid_first.yaml); the thetas here were chosen with the previous student
-# (results/table1_deployable/, results/archive/deployable_student_it552/):
+# (paper_deployable_avoid_first.yaml). Theta 0.013 was chosen with the teacher driving, the Table II grid's thetas
+# with an earlier student (results/archive/deployable_student_it552/; results/table1_deployable/ with the shipped one):
 #   parkour policy: the depth student (DAgger from the clip-4.8 teacher; assets/policies/parkour_student/);
 #   selector ("ours"): the LSTM n = 50 predictor of the clip-4.8 teacher's rollouts, trained on the ray fan and
 #     switching on Depth2Ray's rays from the depth camera (selector_rays), theta 0.013 as the default system's

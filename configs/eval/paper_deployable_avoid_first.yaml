@@ -9,7 +9,7 @@ label: "depth student + avoid-first selector on the student's depth latent + avo
 handover_max_speed: null
 selector_theta: null
 checkpoints:
-  # the LSTM n = 10 cell, its theta chosen in closed loop on 64 mixed_val episodes in this system (and the best
-  # of five on 256: assets/policies/selector_avoid_first/theta_sweep_mixed_val256.md)
+  # the LSTM n = 10 cell, its theta chosen in closed loop on 64 mixed_val episodes in this system
+  # (assets/policies/selector_avoid_first/README.md)
   selector: assets/policies/selector_avoid_first/lstm_n10_depth_latent
 

@@ -1,5 +1,5 @@
-# configs/train_parkour_student_handover.yaml with its bases merged in
-# base chain: configs/train_parkour_student_handover.yaml -> configs/train_parkour_student_gpu.yaml -> configs/train_parkour_student.yaml
+# configs/train_parkour_student_handover_uniform.yaml with its bases merged in
+# base chain: configs/train_parkour_student_handover_uniform.yaml -> configs/train_parkour_student_handover.yaml -> configs/train_parkour_student_gpu.yaml -> configs/train_parkour_student.yaml
 iterations: 3000
 env:
   num_envs: 2048
@@ -45,7 +45,7 @@ env:
     min_base_z: -0.25
     success_bootstraps: true
     waypoint_pass: true
-  curriculum: {enabled: true, rule: track, max_init_level: 3, promote_fraction: 0.8,
+  curriculum: {enabled: false, rule: track, max_init_level: 3, promote_fraction: 0.8,
     demote_fraction: 0.5, top_level: random}
   domain_rand:
     added_mass: [0.0, 3.0]

@@ -204,6 +204,13 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   trained = kind = record["input"]
   if kind == "depth_latent" and not getattr(parkour, "is_student", False):
     raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
+  if kind == "depth_latent":  # another student's latent means something else: the predictor would read noise
+    made_with, running = runtime.latent_student_sha256(record), policies.records["parkour"]["sha256"]
+    running = sorted(running.values()) if isinstance(running, dict) else [running]  # a run folder: its .pt files
+    if made_with is not None and made_with not in running:
+      raise MethodUnavailable(f"{given} reads the depth latent of the student with sha256 {made_with[:12]}, and the "
+                              f"parkour checkpoint {ckpts.parkour} is another ({running[-1][:12]}): collect and "
+                              f"train the cell with this student (scripts/train_selector.py --collect)")
   if selector_rays not in AVOID_RAY_SOURCES:
     raise ValueError(f"selector_rays must be one of {AVOID_RAY_SOURCES}, got {selector_rays!r}")
   if kind == "ray" and selector_rays == "depth2ray":

@@ -291,6 +291,12 @@ class SelectorData:
     """The policy that drove the rollouts ("parkour" for datasets from before the option existed)."""
     return (self.meta.get("config") or {}).get("driver", "parkour")
 
+  @property
+  def parkour_sha256(self) -> str | None:
+    """sha256 of the parkour policy file that acted in the rollouts: the student whose depth latents the
+    dataset holds (None when its metadata does not say)."""
+    return ((self.meta.get("policies") or {}).get("parkour_policy") or {}).get("sha256")
+
 
 def load_dataset(folder: str | os.PathLike) -> SelectorData:
   folder = Path(folder)

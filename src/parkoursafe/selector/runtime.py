@@ -247,6 +247,18 @@ def avoid_first_rule(r_hat_avoid: torch.Tensor, theta: float, latched: torch.Ten
   return latched | (r_hat_avoid <= theta)
 
 
+def latent_student_sha256(record: dict) -> str | None:
+  """sha256 of the depth student whose latent a depth-latent predictor reads: the student of its dataset
+  (``latent_student_sha256``, recorded since) or, for older cells and theta-only cells, the student its
+  closed loop ran; None when the record says neither."""
+  metrics = record.get("metrics") or {}
+  if metrics.get("latent_student_sha256"):
+    return metrics["latent_student_sha256"]
+  parkour = ((metrics.get("closed_loop") or {}).get("checkpoints") or {}).get("parkour") or {}
+  sha = parkour.get("sha256")
+  return sha if isinstance(sha, str) else None
+
+
 def predictor_driver(record: dict) -> str:
   """Whose future a saved predictor predicts ("parkour" unless its training record says "avoid")."""
   return (record.get("metrics") or {}).get("driver", "parkour")

@@ -219,6 +219,8 @@ def train_cell(cell: Cell, data, cfg: TrainSelectorConfig, out_dir: Path, device
             "driver": data.driver,
             # r_hat at the quantiles 0, 0.01, ..., 1 of the validation steps: candidate thetas in closed loop
             "val_prediction_quantiles": [float(v) for v in np.quantile(pred, np.linspace(0.0, 1.0, 101))]}
+  if cell.input == "depth_latent" and data.parkour_sha256:  # a latent means nothing to another student
+    result["latent_student_sha256"] = data.parkour_sha256
   save_predictor(out_dir / "predictor.pt", model, cell, cfg.predictor, choice["theta"], result)
   (out_dir / "result.json").write_text(json.dumps(result, indent=2))
   if writer is not None:
