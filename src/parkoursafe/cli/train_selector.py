@@ -31,7 +31,7 @@ from parkoursafe.config import load
 from parkoursafe.eval.closed_loop import apply_closed_loop_theta
 from parkoursafe.rl.runners import distributed
 from parkoursafe.rl.runners.stop import StopOnSignal
-from parkoursafe.selector.collector import collect_to_folder, load_dataset
+from parkoursafe.selector.collector import collect_to_folder, collected_parkour_record, load_dataset
 from parkoursafe.selector.config import TrainSelectorConfig, grid_cells, parse_cell
 from parkoursafe.selector.train import train_cell, write_results
 from parkoursafe.train_common import (check_world_memory, distributed_rank, minutes, positive_int, prepare_run_folder,
@@ -75,7 +75,7 @@ def collected_parkour_policy(meta: dict) -> str | None:
   forecasts that policy's rewards. Raises ValueError when the file has changed since the collection."""
   from parkoursafe.rl.checkpoint import file_sha256
 
-  rec = (meta.get("policies") or {}).get("parkour_policy") or {}
+  rec = collected_parkour_record(meta)
   path = rec.get("path")
   if not path:
     return None  # a dataset from before the metadata named it: the eval config's parkour policy

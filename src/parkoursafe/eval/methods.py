@@ -202,9 +202,10 @@ def build_method(name: str, policies: PolicyCache, ckpts: CheckpointsConfig, env
   predictor, theta, record = load_predictor(path, device=env.device)
   prefer = runtime.predictor_driver(record)
   trained = kind = record["input"]
-  if kind == "depth_latent" and not getattr(parkour, "is_student", False):
-    raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
-  if kind == "depth_latent":  # another student's latent means something else: the predictor would read noise
+  if kind == "depth_latent":
+    if not getattr(parkour, "is_student", False):
+      raise MethodUnavailable("input depth_latent needs the depth student; the parkour checkpoint is a teacher export")
+    # another student's latent means something else: the predictor would read noise
     made_with, running = runtime.latent_student_sha256(record), policies.records["parkour"]["sha256"]
     running = sorted(running.values()) if isinstance(running, dict) else [running]  # a run folder: its .pt files
     if made_with is not None and made_with not in running:

@@ -295,7 +295,13 @@ class SelectorData:
   def parkour_sha256(self) -> str | None:
     """sha256 of the parkour policy file that acted in the rollouts: the student whose depth latents the
     dataset holds (None when its metadata does not say)."""
-    return ((self.meta.get("policies") or {}).get("parkour_policy") or {}).get("sha256")
+    return collected_parkour_record(self.meta).get("sha256")
+
+
+def collected_parkour_record(meta: dict) -> dict:
+  """The dataset metadata's record of the parkour policy that acted in the rollouts (path, sha256); empty for a
+  dataset from before the metadata named it."""
+  return (meta.get("policies") or {}).get("parkour_policy") or {}
 
 
 def load_dataset(folder: str | os.PathLike) -> SelectorData:
