@@ -290,14 +290,24 @@ def test_selector_theta_override_is_used_and_recorded(tmp_path):
 
 
 def test_a_theta_only_grid_cell_runs_on_its_source_weights_and_records_both(tmp_path):
-  """A Table II cell of assets/policies/selector_deployable (a result.json alone) acts on its own theta, with the
-  weights of the cell it names; the record keeps the folder as the config names it, the weights' file and
-  the sha256 of each."""
+  """A Table II cell that is a result.json alone (scripts/choose_selector_theta.py writes these) acts on its own
+  theta, with the weights of the shipped cell it names; the record keeps the folder as the config names it, the
+  weights' file and the sha256 of each."""
+  import os
+
   from parkoursafe.rl.checkpoint import file_sha256
 
+  source = ROOT / "assets" / "policies" / "selector_teacher_clip48_h200" / "lstm_n50_ray"
+  grid = tmp_path / "grid"
+  cell = grid / "lstm_n50_ray"
+  cell.mkdir(parents=True)
+  result = {**json.loads((source / "result.json").read_text()), "theta": 0.0123}
+  result["theta_source"] = {"cell": os.path.relpath(source, cell), "theta": result["theta"],
+                            "predictor_sha256": file_sha256(source / "predictor.pt")}
+  (cell / "result.json").write_text(json.dumps(result))
   cfg = testlib.eval_config_dict()
   cfg["checkpoints"].update(parkour="assets/policies/parkour_teacher_clip48_cpu/policy.pt", avoid=str(AVOID),
-                            selector_grid="assets/policies/selector_deployable/{model}_n{n}_{input}")
+                            selector_grid=str(grid / "{model}_n{n}_{input}"))
   cfg["env"]["task"].update(episode_length_s=0.4, stall_terminate_s=0.3)
   path = tmp_path / "eval.yaml"
   path.write_text(yaml.safe_dump(cfg))
@@ -306,9 +316,8 @@ def test_a_theta_only_grid_cell_runs_on_its_source_weights_and_records_both(tmp_
                       "--suite", "paper_tracks", "--methods", "selector/lstm_n50_ray"])
   s = json.loads((out / "evaluation.json").read_text())["suites"]["paper_tracks"]
   rec = s["checkpoints"]["selector/lstm_n50_ray"]
-  cell = ROOT / "assets" / "policies" / "selector_deployable" / "lstm_n50_ray"
-  assert rec["path"] == "assets/policies/selector_deployable/lstm_n50_ray"
-  assert rec["weights"] == "assets/policies/selector_teacher_clip48_h200/lstm_n50_ray/predictor.pt"
-  assert rec["sha256"] == file_sha256(ROOT / rec["weights"]) and rec["theta_file_sha256"] == file_sha256(cell / "result.json")
-  assert rec["theta"] == json.loads((cell / "result.json").read_text())["theta"] != pytest.approx(0.00905)
+  assert rec["path"] == str(cell)
+  assert Path(rec["weights"]).resolve() == (source / "predictor.pt").resolve()
+  assert rec["sha256"] == file_sha256(rec["weights"]) and rec["theta_file_sha256"] == file_sha256(cell / "result.json")
+  assert rec["theta"] == 0.0123
   assert s["methods"]["selector/lstm_n50_ray"]["summary"]["episodes"] == 1

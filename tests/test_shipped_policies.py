@@ -26,9 +26,9 @@ def _checkpoints(name: str) -> dict:
 
 CKPT = _checkpoints("paper_deployable.yaml")
 BEST = _checkpoints("default.yaml")
-# The paper's-rule deployable stack (the grid in assets/policies/selector_deployable/, the student's own selectors
-# in assets/policies/selector/) was collected and its thetas closed with the previous depth student (iteration
-# 552); results/archive/deployable_student_it552/ holds its tables and says how to restore it from git. The shipped
+# The student's own selectors in assets/policies/selector/ were collected and their thetas closed with the previous
+# depth student (iteration 552); results/archive/deployable_student_it552/ holds its tables and says how to restore
+# it (and the paper's-rule grid made with it, kept in git only) from git. The shipped
 # student (assets/policies/parkour_student/) is its successor, distilled on the avoid-first hand-over.
 PREVIOUS_STUDENT_SHA256 = "3ee71bdab775fe96e73d15b7cf2d629d7f6a0fa35bff768a4130c1e371036254"
 
@@ -40,8 +40,7 @@ def test_the_previous_student_is_named_wherever_its_records_are_kept():
 
   assert file_sha256(ROOT / CKPT["parkour"]) != PREVIOUS_STUDENT_SHA256
   short = PREVIOUS_STUDENT_SHA256[:12]
-  for readme in ("results/archive/deployable_student_it552/README.md", "assets/policies/selector_deployable/README.md",
-                 "assets/policies/selector/README.md"):
+  for readme in ("results/archive/deployable_student_it552/README.md", "assets/policies/selector/README.md"):
     assert short in (ROOT / readme).read_text(), f"{readme} does not name the student its records were made with"
 
 
@@ -233,54 +232,6 @@ def test_the_students_own_selectors_were_collected_and_closed_with_the_previous_
   assert loop["checkpoints"]["parkour"]["sha256"] == sha, "its closed loop ran the previous student"
 
 
-def test_deployable_grid_cells_are_their_sources_with_theta_chosen_in_the_deployable_system():
-  """assets/policies/selector_deployable (paper_deployable.yaml's Table II grid): a theta-only cell is the
-  predictor of the cell it names as its source (unchanged since, by sha256) with its own theta; a cell with
-  weights of its own (the depth-image column) was trained on the previous student's rollouts, stored at half
-  precision. Either way theta is the best row of a closed loop run in the deployable system itself: the
-  student (the previous one: PREVIOUS_STUDENT_SHA256), Depth2Ray's rays for the selector and the avoid policy,
-  the 1.2 m/s gate."""
-  import json
-
-  from parkoursafe.eval.closed_loop import best_row
-  from parkoursafe.eval.config import load_eval_config
-  from parkoursafe.rl.checkpoint import file_sha256
-  from parkoursafe.selector.train import is_theta_only_cell, predictor_weights
-
-  paper = load_eval_config(ROOT / "configs" / "eval" / "paper_deployable.yaml")
-  grid = ROOT / paper.checkpoints.selector_grid
-  cells = sorted(p for p in grid.parent.iterdir() if p.is_dir())
-  assert len(cells) >= 6 and grid.parent.name == "selector_deployable"
-  student = PREVIOUS_STUDENT_SHA256
-  for folder in cells:
-    name = folder.name
-    _, theta, rec = load_predictor(folder)  # a theta-only cell: checks its source's sha256
-    assert name == f"{rec['model']}_n{rec['history']}_{rec['input']}", name
-    result = json.loads((folder / "result.json").read_text())
-    if is_theta_only_cell(folder):
-      assert not list(folder.glob("*.pt")), name
-      source = result["theta_source"]
-      src = predictor_weights(folder)
-      assert src.resolve().parent.parent.parent == (ROOT / "assets" / "policies").resolve(), f"{name}: not shipped"
-      assert file_sha256(src) == source["predictor_sha256"], f"{name}: its source changed since"
-      src_rec = torch.load(src, map_location="cpu", weights_only=True)
-      assert src_rec["theta"] == source["theta"] and src_rec.keys() == rec.keys(), name
-      for key, value in src_rec["state_dict"].items():
-        assert torch.equal(value, rec["state_dict"][key]), f"{name}: {key} differs from its source"
-    else:
-      assert rec["input"] == "depth_image" and rec["stored_dtype"] == "float16", name
-      meta = json.loads((grid.parent / "depth_image_dataset_metadata.json").read_text())
-      assert meta["policies"]["parkour_policy"]["sha256"] == student, f"{name}: not collected with the previous student"
-      assert rec["metrics"]["samples"]["horizon"] == 400, name
-    loop = rec["metrics"]["closed_loop"]
-    assert theta == result["theta"] == loop["theta"] == best_row(loop["rows"])["theta"], name
-    assert loop["suite"] == "mixed_val" and loop["handover_max_speed"] == paper.handover_max_speed, name
-    used = loop["checkpoints"]
-    assert used["parkour"]["sha256"] == student, f"{name}: not the previous student"
-    assert used["avoid"]["rays"].startswith("depth2ray"), name
-    assert used["selector"]["input"] in ("depth_image", "depth_latent"), f"{name}: switched on privileged rays"
-
-
 def test_avoid_first_selector_was_collected_by_the_avoid_policy_and_closed_in_its_own_system():
   """assets/policies/selector_avoid_first (paper_deployable_avoid_first.yaml): a predictor of the avoid policy's
   survival, trained on data the shipped avoid policy drove while the shipped student acted beside it, with the
@@ -320,6 +271,50 @@ def test_avoid_first_selector_was_collected_by_the_avoid_policy_and_closed_in_it
   assert loop["checkpoints"]["parkour"]["sha256"] == file_sha256(ROOT / cfg.checkpoints.parkour)
 
 
+def test_avoid_first_grid_is_shipped_and_its_table_ii_evaluated_the_shipped_files():
+  """Every cell of the avoid-first system's Table II grid (selector_grid of paper_deployable_avoid_first.yaml) is
+  shipped: six depth-latent cells, each closed in this system with the shipped student and reading its latent,
+  the shipped selector's cell at float32 and the others at half precision, as grid_cells.json records; and
+  results/table2_deployable_avoid_first/ evaluated these very files on both suites."""
+  import gzip
+  import json
+
+  from parkoursafe.eval.closed_loop import best_row
+  from parkoursafe.eval.config import load_eval_config
+  from parkoursafe.rl.checkpoint import file_sha256
+  from parkoursafe.selector.runtime import latent_student_sha256, predictor_driver
+
+  cfg = load_eval_config(ROOT / "configs" / "eval" / "paper_deployable_avoid_first.yaml")
+  student = file_sha256(ROOT / cfg.checkpoints.parkour)
+  pattern = cfg.checkpoints.selector_grid
+  names = [f"{m}_n{n}_depth_latent" for m in ("mlp", "lstm") for n in (50, 20, 10)]
+  folders = {name: ROOT / pattern.format(model=name.split("_")[0], n=int(name.split("_")[1][1:]), input="depth_latent")
+             for name in names}
+  assert folders["lstm_n10_depth_latent"] == ROOT / cfg.checkpoints.selector, "the shipped cell is the grid's"
+  manifest = json.loads((folders["lstm_n10_depth_latent"].parent / "grid_cells.json").read_text())["cells"]
+  assert sorted(manifest) == sorted(names)
+  for name, folder in folders.items():
+    _, theta, rec = load_predictor(folder)
+    assert f"{rec['model']}_n{rec['history']}_{rec['input']}" == name
+    assert manifest[name]["sha256"] == file_sha256(folder / "predictor.pt") and manifest[name]["theta"] == theta
+    dtype = "float32" if name == "lstm_n10_depth_latent" else "float16"
+    assert manifest[name]["stored_dtype"] == rec.get("stored_dtype", "float32") == dtype, name
+    loop = rec["metrics"]["closed_loop"]
+    assert theta == loop["theta"] == best_row(loop["rows"])["theta"], name
+    assert loop["checkpoints"]["parkour"]["sha256"] == student == latent_student_sha256(rec), name
+    assert predictor_driver(rec) == "avoid", name
+  table = ROOT / "results" / "table2_deployable_avoid_first"
+  for suite in ("paper_tracks", "mixed"):
+    with gzip.open(table / suite / "evaluation.json.gz", "rt") as f:
+      rec = json.load(f)["suites"][suite]
+    assert rec["checkpoints"]["parkour"]["sha256"] == student, suite
+    for name, folder in folders.items():
+      used = rec["checkpoints"][f"selector/{name}"]
+      assert used["sha256"] == {"predictor.pt": file_sha256(folder / "predictor.pt")}, (suite, name)
+      assert used["theta"] == load_predictor(folder)[1], (suite, name)
+      assert rec["methods"][f"selector/{name}"]["summary"]["episodes"] == 64, (suite, name)
+
+
 def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_over():
   """assets/policies/parkour_student/: eval_by_level.md is the comparison of its eval.json (both policies on the
   same worlds, at least 1000 of them), the model card's counts are that comparison's, and the deployable file is
@@ -355,3 +350,28 @@ def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_ove
   cfg = load(TrainParkourStudentConfig, folder / "config.yaml")
   assert json.loads(json.dumps(dataclasses.asdict(cfg.distill))) == json.loads(json.dumps(data["distill_cfg"]))
   assert not cfg.env.curriculum.enabled and "every level alike" in card.lower()
+
+
+def test_student_card_noise_floor_is_the_teachers_own_evaluations_against_each_other():
+  """The model card's table of how many cells the teacher meets against its own other evaluations of the same
+  8192 worlds is teacher_self_agreement over the five records it names."""
+  import collections
+  import gzip
+  import json
+
+  from parkoursafe.eval.student_compare import teacher_self_agreement
+
+  files = ["assets/policies/parkour_student/eval.json",
+           "results/archive/student_uniform_continued/leg1_it90/eval.json.gz",
+           "results/archive/student_uniform_continued/leg2_it210/eval.json.gz",
+           "results/archive/student_handover146/eval_8192_h100/eval.json.gz",
+           "results/archive/student_handover146/continued_260/eval.json.gz"]
+  records = [json.load(gzip.open(ROOT / f, "rt") if f.endswith(".gz") else open(ROOT / f)) for f in files]
+  assert all(r["teacher"]["episodes"] == 8192 for r in records)
+  rows = teacher_self_agreement(records)
+  counts = sorted(collections.Counter(r["meets"] for r in rows).items(), reverse=True)
+  card = (ROOT / "assets" / "policies" / "parkour_student" / "README.md").read_text()
+  assert ("| cells the teacher meets against its own other evaluation | "
+          + " | ".join(str(c) for c, _ in counts) + " |") in card
+  assert f"| ordered pairs of evaluations (of {len(rows)}) | " + " | ".join(str(n) for _, n in counts) + " |" in card
+  assert f"{sum(r['meets'] for r in rows) / len(rows):.2f} of the 30 cells" in card

@@ -458,6 +458,17 @@ def test_student_trains_exports_resumes_exactly_and_evaluates(configs, tmp_path)
   assert res["student_checkpoint_sha256"] == sha and f"policy sha256 {sha[:12]}" in (run_dir / "eval.md").read_text()
   assert json.loads((run_dir / "eval.json").read_text())["student_checkpoint_sha256"] == sha  # the record holds it too
   assert "kind-and-level cells:" in (run_dir / "eval_by_level.md").read_text()
+  # --eval-seed: the same comparison on other worlds, into files of its own (the first record stays)
+  first = (run_dir / "eval.json").read_bytes()
+  other = run(*common, "--resume", run_dir, "--eval-only", "--eval-episodes", 4, "--eval-seed", 777)
+  assert other["seed"] == 777 and json.loads((run_dir / "eval_seed777.json").read_text())["seed"] == 777
+  assert "seed 777" in (run_dir / "eval_by_level_seed777.md").read_text() and (run_dir / "eval_seed777.md").exists()
+  assert (run_dir / "eval.json").read_bytes() == first and json.loads(first)["seed"] == 12345
+  train_seed = json.loads((run_dir / "config_resolved.json").read_text())["env"]["seed"]
+  with pytest.raises(ValueError, match="training seed"):
+    run(*common, "--resume", run_dir, "--eval-only", "--eval-episodes", 4, "--eval-seed", train_seed)
+  with pytest.raises(ValueError, match="--eval-seed is for"):
+    run(*common, "--resume", run_dir, "--iterations", 4, "--eval-seed", 777)
 
   # --init-from: a new student whose depth encoder starts as an earlier student's (its float16 deployable copy,
   # negated: as far from this seed's initial weights as the weights are large); after one iteration, in

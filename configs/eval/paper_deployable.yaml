@@ -1,7 +1,8 @@
 # The fully deployable system with the paper's switching rule: every policy reads only what the robot has
 # (depth camera, proprioception, the goal). The shipped deployable system is the avoid-first one
-# (paper_deployable_avoid_first.yaml). Theta 0.013 was chosen with the teacher driving, the Table II grid's thetas
-# with an earlier student (results/archive/deployable_student_it552/; results/table1_deployable/ with the shipped one):
+# (paper_deployable_avoid_first.yaml). Theta 0.013 and the Table II grid's thetas were chosen with the teacher
+# driving (results/table1_deployable/ with the shipped student; the grid's thetas chosen again with an earlier
+# student: results/archive/deployable_student_it552/):
 #   parkour policy: the depth student (DAgger from the clip-4.8 teacher; assets/policies/parkour_student/);
 #   selector ("ours"): the LSTM n = 50 predictor of the clip-4.8 teacher's rollouts, trained on the ray fan and
 #     switching on Depth2Ray's rays from the depth camera (selector_rays), theta 0.013 as the default system's
@@ -22,6 +23,5 @@ selector_rays: depth2ray          # a selector trained on the ray fan switches o
 checkpoints:
   parkour: assets/policies/parkour_student/student.pt
   selector: assets/policies/selector_teacher_clip48/lstm_n50_ray_h200_closed_loop
-  # Table II: the teacher's ray cells on Depth2Ray's rays and the student's depth-latent cell, each theta chosen
-  # in closed loop in this system (scripts/choose_selector_theta.py; assets/policies/selector_deployable/)
-  selector_grid: "assets/policies/selector_deployable/{model}_n{n}_{input}"
+  # Table II (default.yaml's selector_grid): the teacher's ray cells on Depth2Ray's rays, each on the theta chosen
+  # with the teacher driving. Thetas chosen again in this system: scripts/choose_selector_theta.py (docs/usage.md)

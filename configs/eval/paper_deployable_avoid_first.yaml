@@ -12,4 +12,7 @@ checkpoints:
   # the LSTM n = 10 cell, its theta chosen in closed loop on 64 mixed_val episodes in this system
   # (assets/policies/selector_avoid_first/README.md)
   selector: assets/policies/selector_avoid_first/lstm_n10_depth_latent
+  # Table II: every cell of that grid (MLP/LSTM x n = 50/20/10 on the depth latent), each theta chosen in closed
+  # loop in this system; the shipped cell is its LSTM n = 10 (results/table2_deployable_avoid_first/)
+  selector_grid: "assets/policies/selector_avoid_first/{model}_n{n}_{input}"
 

@@ -1,7 +1,7 @@
 """theta of trained selector cells, chosen again in closed loop for another system (scripts/choose_selector_theta.py).
 
   python scripts/choose_selector_theta.py --eval-config configs/eval/paper_deployable.yaml \\
-      --cells "assets/policies/selector_teacher_clip48_h200/{model}_n{n}_{input}" --out assets/policies/selector_deployable
+      --cells "assets/policies/selector_teacher_clip48_h200/{model}_n{n}_{input}" --out runs/selector/paper_deployable_thetas
 
 A cell's theta is chosen in closed loop for the system it was trained in (`eval/closed_loop.py`: its
 collection's parkour policy). Deployed in another one (the depth student instead of the teacher, the

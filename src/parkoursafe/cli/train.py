@@ -6,6 +6,7 @@
   parkoursafe-train depth2ray ...                                          Depth2Ray (depth -> rays)
   parkoursafe-train selector [--collect] ...                               the policy selector
   parkoursafe-train selector-theta --cells ... --out ...                   cells' theta for another system
+  parkoursafe-train selector-ship --grid RUN --out FOLDER                  a grid's cells, at half precision
 
 `parkoursafe-train STAGE --help` lists a stage's options. A config is a file of yours or, when no such
 file exists, the package's own of that name (configs/...).
@@ -25,6 +26,7 @@ STAGES = {
   "depth2ray": ("train_parkour", ["--phase", "depth2ray"]),
   "selector": ("train_selector", []),
   "selector-theta": ("choose_selector_theta", []),
+  "selector-ship": ("ship_selector_cells", []),
 }
 
 

@@ -152,14 +152,17 @@ def warm_start(runner, args, run_dir: Path, critic_iterations: int) -> dict:
                                 config=str(config))
 
 
-def eval_env_config(env: ParkourEnvConfig, episodes: int, start_speed: float = 0.0) -> ParkourEnvConfig:
-  """The evaluation worlds: EVAL_SEED, no curriculum (every kind and level alike), every episode at rest
+def eval_env_config(env: ParkourEnvConfig, episodes: int, start_speed: float = 0.0,
+                    seed: int = EVAL_SEED) -> ParkourEnvConfig:
+  """The evaluation worlds: `seed` (EVAL_SEED unless asked; never the training seed), no curriculum (every kind and level alike), every episode at rest
   whatever start speeds the config trains with, or all of them at start_speed (m/s), from the default
   joint pose (no joint reset noise)."""
   parkour = dataclasses.replace(env.parkour, start_speed_range=(start_speed, start_speed), start_speed_fraction=1.0,
                                 joint_reset_noise=(0.0, 0.0), random_initial_episode_length=False)
   validate(parkour, "--eval-start-speed", "env.parkour.")
-  return dataclasses.replace(env, seed=EVAL_SEED, num_envs=eval_world_count(episodes), parkour=parkour,
+  if seed == env.seed:
+    raise ValueError(f"--eval-seed {seed} is the training seed (env.seed): evaluation worlds must be new ones")
+  return dataclasses.replace(env, seed=seed, num_envs=eval_world_count(episodes), parkour=parkour,
                              curriculum=dataclasses.replace(env.curriculum, enabled=False))
 
 
@@ -277,7 +280,7 @@ def train_student(args) -> dict:
   if args.eval_only:
     if rank != 0:
       return {"rank": rank}
-    return evaluate_student(run_dir, cfg, device, args.eval_episodes or 600, teacher_path)
+    return evaluate_student(run_dir, cfg, device, args.eval_episodes or 600, teacher_path, args.eval_seed)
   # under torchrun every rank simulates its own worlds (its own seed); rank 0 alone logs and checkpoints
   env = ParkourEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + 1000 * rank), device=device)
   teacher_actor, teacher_info = load_teacher(teacher_path, env.get_observations(), device)
@@ -320,15 +323,18 @@ def _latest_checkpoint(run_dir: Path) -> Path:
   return ckpt
 
 
-def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str, episodes: int, teacher_path) -> dict:
+def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str, episodes: int, teacher_path,
+                     seed: int = EVAL_SEED) -> dict:
   """Student (latest checkpoint) and teacher (history latent) on eval worlds of the same seed and config
-  (no curriculum) -> eval.json / eval.md, with the student-minus-teacher differences."""
+  (no curriculum) -> eval.json / eval.md / eval_by_level.md, with the student-minus-teacher differences. Another
+  seed than EVAL_SEED (more worlds for the same comparison, `student_compare.pooled_comparison`) writes
+  eval_seed<seed>.json / .md / eval_by_level_seed<seed>.md instead."""
   from parkoursafe.eval.student_compare import comparison_markdown
   from parkoursafe.rl.models.student import ParkourPolicy
   from parkoursafe.rl.runners.distill import load_teacher
 
   ckpt = _latest_checkpoint(run_dir)
-  env_cfg = eval_env_config(cfg.env, episodes)
+  env_cfg = eval_env_config(cfg.env, episodes, seed=seed)
   student = ParkourPolicy.load(ckpt, device=device)
   env = ParkourEnv(env_cfg, device=device)
   first = [True]
@@ -348,20 +354,21 @@ def evaluate_student(run_dir: Path, cfg: TrainParkourStudentConfig, device: str,
   res = {"student": res_s, "teacher": res_t, "student_checkpoint": str(ckpt), "teacher_checkpoint": teacher_info,
          "difference_student_minus_teacher": {k: res_s[k] - res_t[k] for k in ("waypoint_fraction", "fall_rate",
                                                                                 "success_rate")},
-         "seed": EVAL_SEED, "device": device, "num_envs": env.num_envs,
+         "seed": seed, "device": device, "num_envs": env.num_envs,
          "note": "same eval seed and terrain bank, one episode per world (up to MAX_EVAL_WORLDS): both "
                  "policies meet the same worlds"}
   student_sha = file_sha256(ckpt)
   res["student_checkpoint_sha256"] = student_sha
-  (run_dir / "eval.json").write_text(json.dumps(res, indent=2))
+  tag = "" if seed == EVAL_SEED else f"_seed{seed}"
+  (run_dir / f"eval{tag}.json").write_text(json.dumps(res, indent=2))
   d = res["difference_student_minus_teacher"]
-  md = (format_markdown(dict(res_s, seed=EVAL_SEED, policy_sha256=student_sha), f"parkour student, {run_dir.name}") + "\n"
-        + format_markdown(dict(res_t, seed=EVAL_SEED, policy_sha256=teacher_info.get("sha256", "")),
+  md = (format_markdown(dict(res_s, seed=seed, policy_sha256=student_sha), f"parkour student, {run_dir.name}") + "\n"
+        + format_markdown(dict(res_t, seed=seed, policy_sha256=teacher_info.get("sha256", "")),
                           f"parkour teacher (history latent), {Path(teacher_info['path']).name}")
         + f"\nstudent - teacher: waypoint fraction {100 * d['waypoint_fraction']:+.1f} pp, fall rate "
           f"{100 * d['fall_rate']:+.1f} pp, success rate {100 * d['success_rate']:+.1f} pp\n")
-  (run_dir / "eval.md").write_text(md)
-  (run_dir / "eval_by_level.md").write_text(comparison_markdown(res))
+  (run_dir / f"eval{tag}.md").write_text(md)
+  (run_dir / f"eval_by_level{tag}.md").write_text(comparison_markdown(res))
   print(md, flush=True)
   return res
 
@@ -519,6 +526,9 @@ def main(argv=None) -> dict:
   ap.add_argument("--eval-episodes", type=positive_int, default=None,
                   help="evaluate the exported policy on this many episodes (--eval-only: a default per phase)")
   ap.add_argument("--eval-only", action="store_true", help="with --resume: only evaluate the run's exported policy")
+  ap.add_argument("--eval-seed", type=int, default=EVAL_SEED,
+                  help=f"student --eval-only: the evaluation worlds' seed (default {EVAL_SEED}; another one writes "
+                  "eval_seed<seed>.*, more worlds for the same comparison)")
   ap.add_argument("--teacher", default=None, help="student: the teacher run folder, checkpoint (model_*.pt) or "
                   "export (policy.pt with its config.yaml, e.g. assets/policies/parkour_teacher_clip48_cpu)")
   ap.add_argument("--init-from", default=None, help="teacher: start a new run from this teacher export's actor "
@@ -534,6 +544,8 @@ def main(argv=None) -> dict:
   args = ap.parse_args(argv)
   if args.eval_only and not args.resume:
     raise ValueError("--eval-only needs --resume RUN")
+  if args.eval_seed != EVAL_SEED and not (args.eval_only and args.phase == "student"):
+    raise ValueError("--eval-seed is for --phase student --eval-only (a training run evaluates on EVAL_SEED)")
   config, root = PHASE_DEFAULTS[args.phase]
   resolve_config(args, config, allow_other=args.eval_only)  # eval-only: other worlds allowed
   args.run_root = args.run_root or root

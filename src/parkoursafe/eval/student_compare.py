@@ -3,7 +3,9 @@
 The student's goal: at least RATIO_GOAL of the teacher's waypoint fraction with at most FALLS_GOAL_PP more
 falls (percentage points), over all episodes, per kind and per kind and level. `evaluate_student`
 (cli/train_parkour.py) writes eval.json; `comparison_markdown` turns its two `evaluate_teacher` records
-into eval_by_level.md.
+into eval_by_level.md; `pooled_comparison` joins evaluations on worlds of several seeds into one, and
+`teacher_self_agreement` measures how many cells the teacher itself meets against its own other evaluations of
+the same worlds (the goal's noise floor).
 """
 
 from __future__ import annotations
@@ -46,6 +48,53 @@ def kind_rows(res: dict) -> list[dict]:
   s, t = res["student"]["by_terrain"], res["teacher"]["by_terrain"]
   return [{"kind": kind, **_cell(_pooled(list(levels.values())), _pooled(list(t[kind].values())))}
           for kind, levels in s.items()]
+
+
+def pooled_comparison(records: list[dict]) -> dict:
+  """One comparison record from evaluations of the same student and teacher on worlds of different seeds
+  (`train_parkour.py --eval-only --eval-seed`): every count pooled by episodes, overall, per kind and per kind
+  and level, as if the worlds had been one evaluation. Fails on another student or teacher, or a seed twice."""
+  if not records:
+    raise ValueError("pooled_comparison: no evaluation record")
+  seeds = [r.get("seed") for r in records]
+  if len(set(seeds)) != len(seeds):
+    raise ValueError(f"pooled_comparison: the seeds {seeds} repeat: the same worlds would count twice")
+  for key in ("student_checkpoint_sha256",):
+    if len({r.get(key) for r in records}) != 1:
+      raise ValueError(f"pooled_comparison: the records differ in {key}: another student")
+  if len({(r.get("teacher_checkpoint") or {}).get("sha256") for r in records}) != 1:
+    raise ValueError("pooled_comparison: the records differ in teacher_checkpoint.sha256: another teacher")
+
+  def pool(side: str) -> dict:
+    sides = [r[side] for r in records]
+    by_terrain = {kind: {level: _pooled([s["by_terrain"][kind][level] for s in sides if level in s["by_terrain"].get(kind, {})])
+                         for level in sorted({lv for s in sides for lv in s["by_terrain"].get(kind, {})}, key=int)}
+                  for kind in dict.fromkeys(k for s in sides for k in s["by_terrain"])}
+    return {**_pooled(sides), "by_terrain": by_terrain}
+
+  return {"student": pool("student"), "teacher": pool("teacher"), "seed": "+".join(str(s) for s in seeds),
+          "student_checkpoint": records[0].get("student_checkpoint"),
+          "student_checkpoint_sha256": records[0].get("student_checkpoint_sha256"),
+          "teacher_checkpoint": records[0].get("teacher_checkpoint"), "pooled_from": len(records)}
+
+
+def teacher_self_agreement(records: list[dict]) -> list[dict]:
+  """The goal's noise floor: the teacher of each record against the teacher of every other record of the same
+  worlds (the same seed and world count; a GPU run is not bit-reproducible, so the same policy meets the same
+  worlds with other outcomes). One row per ordered pair: the kind-and-level cells that identical policy meets
+  and the ones it misses (kind, level, falls difference in pp, waypoint ratio)."""
+  if len({(r.get("seed"), r["teacher"]["episodes"]) for r in records}) != 1:
+    raise ValueError("teacher_self_agreement: the records are not of the same worlds (seed and episode count)")
+  if len({(r.get("teacher_checkpoint") or {}).get("sha256") for r in records}) != 1:
+    raise ValueError("teacher_self_agreement: the records differ in teacher_checkpoint.sha256: another teacher")
+  rows = []
+  for i, a in enumerate(records):
+    for j, b in enumerate(records):
+      if i != j:
+        cells = level_rows({"student": a["teacher"], "teacher": b["teacher"]})
+        rows.append({"first": i, "second": j, "cells": len(cells), "meets": sum(c["meets"] for c in cells),
+                     "misses": [(c["kind"], c["level"], c["falls_diff_pp"], c["ratio"]) for c in cells if not c["meets"]]})
+  return rows
 
 
 def comparison_markdown(res: dict) -> str:
