@@ -375,3 +375,50 @@ def test_student_card_noise_floor_is_the_teachers_own_evaluations_against_each_o
           + " | ".join(str(c) for c, _ in counts) + " |") in card
   assert f"| ordered pairs of evaluations (of {len(rows)}) | " + " | ".join(str(n) for _, n in counts) + " |" in card
   assert f"{sum(r['meets'] for r in rows) / len(rows):.2f} of the 30 cells" in card
+
+
+def test_student_card_evaluation_recipe_runs_on_the_shipped_files(tmp_path):
+  """The model card's evaluation recipe: a folder of the card's config.yaml, phase.txt and student.pt as the
+  checkpoint its eval.json names, evaluated beside the teacher (2 episodes here) into a record of this file."""
+  import json
+  import shutil
+
+  from parkoursafe.cli.train_parkour import main
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  folder = ROOT / "assets" / "policies" / "parkour_student"
+  card = (folder / "README.md").read_text()
+  name = Path(json.loads((folder / "eval.json").read_text())["student_checkpoint"]).name
+  assert f"cp assets/policies/parkour_student/student.pt runs/eval/student/{name}" in card
+  run = tmp_path / "student"
+  run.mkdir()
+  (run / "phase.txt").write_text("student\n")
+  shutil.copy(folder / "config.yaml", run / "config.yaml")
+  shutil.copy(folder / "student.pt", run / name)
+  res = main(["--phase", "student", "--resume", str(run), "--eval-only", "--eval-episodes", "2", "--device", "cpu"])
+  assert res["student"]["episodes"] == res["teacher"]["episodes"] == 2
+  assert res["student_checkpoint_sha256"] == file_sha256(folder / "student.pt")
+  assert res["teacher_checkpoint"]["sha256"] == json.loads((folder / "eval.json").read_text())["teacher_checkpoint"]["sha256"]
+
+
+def test_student_card_pooled_count_is_its_three_evaluations_pooled():
+  """eval_by_level_pooled.md is pooled_comparison of the card's three evaluations of this very file on three
+  seeds' worlds, and the card states its count."""
+  import gzip
+  import json
+
+  from parkoursafe.eval.student_compare import comparison_markdown, level_rows, pooled_comparison
+  from parkoursafe.rl.checkpoint import file_sha256
+
+  folder = ROOT / "assets" / "policies" / "parkour_student"
+  records = [json.loads((folder / "eval.json").read_text())]
+  records += [json.load(gzip.open(folder / f"eval_seed{s}.json.gz", "rt")) for s in (54321, 54322)]
+  assert [r["seed"] for r in records] == [12345, 54321, 54322]
+  assert {r["student_checkpoint_sha256"] for r in records} == {file_sha256(folder / "student.pt")}
+  pooled = pooled_comparison(records)
+  assert pooled["student"]["episodes"] == pooled["teacher"]["episodes"] == 10240
+  assert (folder / "eval_by_level_pooled.md").read_text() == comparison_markdown(pooled)
+  for r, name in zip(records[1:], ("eval_by_level_seed54321.md", "eval_by_level_seed54322.md")):
+    assert (folder / name).read_text() == comparison_markdown(r)
+  met = sum(c["meets"] for c in level_rows(pooled))
+  assert f"**{met} of 30** over 10240 episodes" in (folder / "README.md").read_text()

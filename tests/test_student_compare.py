@@ -39,7 +39,7 @@ def test_ratio_falls_and_goal_by_hand():
     level_rows(res)
 
 
-def test_evaluations_on_two_seeds_pool_by_episodes_by_hand():
+def test_evaluations_on_two_seeds_pool_by_episodes_by_hand(tmp_path):
   # seed 1: steps 0 with 10 episodes, student 40 % waypoints / 20 % falls, teacher 50 % / 10 %;
   # seed 2: steps 0 with 30 episodes, student 60 % / 0 %, teacher 50 % / 10 %; hurdles 0 only in seed 2
   # pooled steps 0: student (10*40 + 30*60)/40 = 55 % and (10*20 + 0)/40 = 5 % falls, teacher 50 % and 10 %
@@ -62,6 +62,19 @@ def test_evaluations_on_two_seeds_pool_by_episodes_by_hand():
   # overall: student waypoints (10*40 + 30*60 + 5*100)/45 = 60 %
   assert pooled["student"]["waypoint_fraction"] == pytest.approx(0.6)
   assert "seed 1+2" in comparison_markdown(pooled)
+  # the command line: the same pooling from the records' files, gzipped or not
+  import gzip
+  import json
+
+  from parkoursafe.eval.student_compare import main
+
+  (tmp_path / "one.json").write_text(json.dumps(one))
+  with gzip.open(tmp_path / "two.json.gz", "wt") as f:
+    json.dump(two, f)
+  assert main([str(tmp_path / "one.json"), str(tmp_path / "two.json.gz"), "--out", str(tmp_path / "pooled")]) == 0
+  written = json.loads((tmp_path / "pooled" / "eval_pooled.json").read_text())
+  assert written["student"] == json.loads(json.dumps(pooled["student"])) and len(written["records"]) == 2
+  assert (tmp_path / "pooled" / "eval_by_level_pooled.md").read_text() == comparison_markdown(pooled)
   with pytest.raises(ValueError, match="repeat"):
     pooled_comparison([one, one])
   with pytest.raises(ValueError, match="another student"):

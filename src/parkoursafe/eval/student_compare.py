@@ -59,17 +59,20 @@ def pooled_comparison(records: list[dict]) -> dict:
   seeds = [r.get("seed") for r in records]
   if len(set(seeds)) != len(seeds):
     raise ValueError(f"pooled_comparison: the seeds {seeds} repeat: the same worlds would count twice")
-  for key in ("student_checkpoint_sha256",):
-    if len({r.get(key) for r in records}) != 1:
-      raise ValueError(f"pooled_comparison: the records differ in {key}: another student")
+  if len({r.get("student_checkpoint_sha256") for r in records}) != 1:
+    raise ValueError("pooled_comparison: the records differ in student_checkpoint_sha256: another student")
   if len({(r.get("teacher_checkpoint") or {}).get("sha256") for r in records}) != 1:
     raise ValueError("pooled_comparison: the records differ in teacher_checkpoint.sha256: another teacher")
 
   def pool(side: str) -> dict:
     sides = [r[side] for r in records]
-    by_terrain = {kind: {level: _pooled([s["by_terrain"][kind][level] for s in sides if level in s["by_terrain"].get(kind, {})])
-                         for level in sorted({lv for s in sides for lv in s["by_terrain"].get(kind, {})}, key=int)}
-                  for kind in dict.fromkeys(k for s in sides for k in s["by_terrain"])}
+    cells: dict[str, dict[str, list[dict]]] = {}  # kind -> level -> that cell of every record that has it
+    for one in sides:
+      for kind, levels in one["by_terrain"].items():
+        for level, cell in levels.items():
+          cells.setdefault(kind, {}).setdefault(level, []).append(cell)
+    by_terrain = {kind: {level: _pooled(levels[level]) for level in sorted(levels, key=int)}
+                  for kind, levels in cells.items()}
     return {**_pooled(sides), "by_terrain": by_terrain}
 
   return {"student": pool("student"), "teacher": pool("teacher"), "seed": "+".join(str(s) for s in seeds),
@@ -121,3 +124,36 @@ def comparison_markdown(res: dict) -> str:
   out += ["", f"kinds meeting the goal: {sum(k['meets'] for k in kinds)} of {len(kinds)}; kind-and-level cells: "
           f"{met} of {len(levels)}", ""]
   return "\n".join(out)
+
+
+def main(argv=None) -> int:
+  """python -m parkoursafe.eval.student_compare EVAL.json [EVAL.json ...] [--out DIR]: the records of one student
+  and teacher on worlds of different seeds pooled into one comparison (eval_pooled.json, eval_by_level_pooled.md
+  in DIR; printed without it). gzipped records (.json.gz) are read as they are."""
+  import argparse
+  import gzip
+  import json
+  from pathlib import Path
+
+  ap = argparse.ArgumentParser(description=main.__doc__.split(":")[0])
+  ap.add_argument("records", nargs="+", help="eval.json files of evaluate_student (train_parkour.py --eval-only)")
+  ap.add_argument("--out", default=None, help="folder for eval_pooled.json and eval_by_level_pooled.md")
+  args = ap.parse_args(argv)
+  opened = [gzip.open(p, "rt") if p.endswith(".gz") else open(p) for p in args.records]
+  records = []
+  for f in opened:
+    with f:
+      records.append(json.load(f))
+  pooled = {**pooled_comparison(records), "records": list(args.records)}
+  md = comparison_markdown(pooled)
+  if args.out:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "eval_pooled.json").write_text(json.dumps(pooled, indent=2))
+    (out / "eval_by_level_pooled.md").write_text(md)
+  print(md)
+  return 0
+
+
+if __name__ == "__main__":
+  raise SystemExit(main())
