@@ -321,6 +321,7 @@ def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_ove
   the record's checkpoint at half precision, distilled with the lead-in of the shipped avoid policy by the
   config.yaml beside it."""
   import dataclasses
+  import gzip
   import json
 
   from parkoursafe.eval.student_compare import comparison_markdown, kind_rows, level_rows
@@ -328,7 +329,7 @@ def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_ove
   from parkoursafe.rl.models.student import load_student_checkpoint
 
   folder = ROOT / "assets" / "policies" / "parkour_student"
-  res = json.loads((folder / "eval.json").read_text())
+  res = json.load(gzip.open(folder / "eval.json.gz", "rt"))
   assert res["student"]["episodes"] == res["teacher"]["episodes"] >= 1000
   assert (folder / "eval_by_level.md").read_text() == comparison_markdown(res)
   levels, kinds = level_rows(res), kind_rows(res)
@@ -361,7 +362,7 @@ def test_student_card_noise_floor_is_the_teachers_own_evaluations_against_each_o
 
   from parkoursafe.eval.student_compare import teacher_self_agreement
 
-  files = ["assets/policies/parkour_student/eval.json",
+  files = ["assets/policies/parkour_student/eval.json.gz",
            "results/archive/student_uniform_continued/leg1_it90/eval.json.gz",
            "results/archive/student_uniform_continued/leg2_it210/eval.json.gz",
            "results/archive/student_handover146/eval_8192_h100/eval.json.gz",
@@ -380,6 +381,7 @@ def test_student_card_noise_floor_is_the_teachers_own_evaluations_against_each_o
 def test_student_card_evaluation_recipe_runs_on_the_shipped_files(tmp_path):
   """The model card's evaluation recipe: a folder of the card's config.yaml, phase.txt and student.pt as the
   checkpoint its eval.json names, evaluated beside the teacher (2 episodes here) into a record of this file."""
+  import gzip
   import json
   import shutil
 
@@ -388,7 +390,8 @@ def test_student_card_evaluation_recipe_runs_on_the_shipped_files(tmp_path):
 
   folder = ROOT / "assets" / "policies" / "parkour_student"
   card = (folder / "README.md").read_text()
-  name = Path(json.loads((folder / "eval.json").read_text())["student_checkpoint"]).name
+  record = json.load(gzip.open(folder / "eval.json.gz", "rt"))
+  name = Path(record["student_checkpoint"]).name
   assert f"cp assets/policies/parkour_student/student.pt runs/eval/student/{name}" in card
   run = tmp_path / "student"
   run.mkdir()
@@ -398,7 +401,7 @@ def test_student_card_evaluation_recipe_runs_on_the_shipped_files(tmp_path):
   res = main(["--phase", "student", "--resume", str(run), "--eval-only", "--eval-episodes", "2", "--device", "cpu"])
   assert res["student"]["episodes"] == res["teacher"]["episodes"] == 2
   assert res["student_checkpoint_sha256"] == file_sha256(folder / "student.pt")
-  assert res["teacher_checkpoint"]["sha256"] == json.loads((folder / "eval.json").read_text())["teacher_checkpoint"]["sha256"]
+  assert res["teacher_checkpoint"]["sha256"] == record["teacher_checkpoint"]["sha256"]
 
 
 def test_student_card_pooled_count_is_its_three_evaluations_pooled():
@@ -411,7 +414,7 @@ def test_student_card_pooled_count_is_its_three_evaluations_pooled():
   from parkoursafe.rl.checkpoint import file_sha256
 
   folder = ROOT / "assets" / "policies" / "parkour_student"
-  records = [json.loads((folder / "eval.json").read_text())]
+  records = [json.load(gzip.open(folder / "eval.json.gz", "rt"))]
   records += [json.load(gzip.open(folder / f"eval_seed{s}.json.gz", "rt")) for s in (54321, 54322)]
   assert [r["seed"] for r in records] == [12345, 54321, 54322]
   assert {r["student_checkpoint_sha256"] for r in records} == {file_sha256(folder / "student.pt")}
