@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from parkoursafe.eval.report import read_record
 from parkoursafe.rl.models.depth2ray import load_depth2ray
 from parkoursafe.rl.models.student import ParkourPolicy
 from parkoursafe.selector.train import load_predictor, predictor_weights
@@ -276,7 +277,6 @@ def test_avoid_first_grid_is_shipped_and_its_table_ii_evaluated_the_shipped_file
   shipped: six depth-latent cells, each closed in this system with the shipped student and reading its latent,
   the shipped selector's cell at float32 and the others at half precision, as grid_cells.json records; and
   results/table2_deployable_avoid_first/ evaluated these very files on both suites."""
-  import gzip
   import json
 
   from parkoursafe.eval.closed_loop import best_row
@@ -305,8 +305,7 @@ def test_avoid_first_grid_is_shipped_and_its_table_ii_evaluated_the_shipped_file
     assert predictor_driver(rec) == "avoid", name
   table = ROOT / "results" / "table2_deployable_avoid_first"
   for suite in ("paper_tracks", "mixed"):
-    with gzip.open(table / suite / "evaluation.json.gz", "rt") as f:
-      rec = json.load(f)["suites"][suite]
+    rec = read_record(table / suite / "evaluation.json.gz")["suites"][suite]
     assert rec["checkpoints"]["parkour"]["sha256"] == student, suite
     for name, folder in folders.items():
       used = rec["checkpoints"][f"selector/{name}"]
@@ -321,7 +320,6 @@ def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_ove
   the record's checkpoint at half precision, distilled with the lead-in of the shipped avoid policy by the
   config.yaml beside it."""
   import dataclasses
-  import gzip
   import json
 
   from parkoursafe.eval.student_compare import comparison_markdown, kind_rows, level_rows
@@ -329,7 +327,7 @@ def test_shipped_student_card_is_its_record_and_it_was_distilled_on_the_hand_ove
   from parkoursafe.rl.models.student import load_student_checkpoint
 
   folder = ROOT / "assets" / "policies" / "parkour_student"
-  res = json.load(gzip.open(folder / "eval.json.gz", "rt"))
+  res = read_record(folder / "eval.json.gz")
   assert res["student"]["episodes"] == res["teacher"]["episodes"] >= 1000
   assert (folder / "eval_by_level.md").read_text() == comparison_markdown(res)
   levels, kinds = level_rows(res), kind_rows(res)
@@ -357,7 +355,6 @@ def test_student_card_noise_floor_is_the_teachers_own_evaluations_against_each_o
   """The model card's table of how many cells the teacher meets against its own other evaluations of the same
   8192 worlds is teacher_self_agreement over the five records it names."""
   import collections
-  import gzip
   import json
 
   from parkoursafe.eval.student_compare import teacher_self_agreement
@@ -367,7 +364,7 @@ def test_student_card_noise_floor_is_the_teachers_own_evaluations_against_each_o
            "results/archive/student_uniform_continued/leg2_it210/eval.json.gz",
            "results/archive/student_handover146/eval_8192_h100/eval.json.gz",
            "results/archive/student_handover146/continued_260/eval.json.gz"]
-  records = [json.load(gzip.open(ROOT / f, "rt") if f.endswith(".gz") else open(ROOT / f)) for f in files]
+  records = [read_record(ROOT / f) for f in files]
   assert all(r["teacher"]["episodes"] == 8192 for r in records)
   rows = teacher_self_agreement(records)
   counts = sorted(collections.Counter(r["meets"] for r in rows).items(), reverse=True)
@@ -381,7 +378,6 @@ def test_student_card_noise_floor_is_the_teachers_own_evaluations_against_each_o
 def test_student_card_evaluation_recipe_runs_on_the_shipped_files(tmp_path):
   """The model card's evaluation recipe: a folder of the card's config.yaml, phase.txt and student.pt as the
   checkpoint its eval.json names, evaluated beside the teacher (2 episodes here) into a record of this file."""
-  import gzip
   import json
   import shutil
 
@@ -390,7 +386,7 @@ def test_student_card_evaluation_recipe_runs_on_the_shipped_files(tmp_path):
 
   folder = ROOT / "assets" / "policies" / "parkour_student"
   card = (folder / "README.md").read_text()
-  record = json.load(gzip.open(folder / "eval.json.gz", "rt"))
+  record = read_record(folder / "eval.json.gz")
   name = Path(record["student_checkpoint"]).name
   assert f"cp assets/policies/parkour_student/student.pt runs/eval/student/{name}" in card
   run = tmp_path / "student"
@@ -407,15 +403,14 @@ def test_student_card_evaluation_recipe_runs_on_the_shipped_files(tmp_path):
 def test_student_card_pooled_count_is_its_three_evaluations_pooled():
   """eval_by_level_pooled.md is pooled_comparison of the card's three evaluations of this very file on three
   seeds' worlds, and the card states its count."""
-  import gzip
   import json
 
   from parkoursafe.eval.student_compare import comparison_markdown, level_rows, pooled_comparison
   from parkoursafe.rl.checkpoint import file_sha256
 
   folder = ROOT / "assets" / "policies" / "parkour_student"
-  records = [json.load(gzip.open(folder / "eval.json.gz", "rt"))]
-  records += [json.load(gzip.open(folder / f"eval_seed{s}.json.gz", "rt")) for s in (54321, 54322)]
+  records = [read_record(folder / "eval.json.gz")]
+  records += [read_record(folder / f"eval_seed{s}.json.gz") for s in (54321, 54322)]
   assert [r["seed"] for r in records] == [12345, 54321, 54322]
   assert {r["student_checkpoint_sha256"] for r in records} == {file_sha256(folder / "student.pt")}
   pooled = pooled_comparison(records)

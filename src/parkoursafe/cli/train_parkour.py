@@ -154,9 +154,9 @@ def warm_start(runner, args, run_dir: Path, critic_iterations: int) -> dict:
 
 def eval_env_config(env: ParkourEnvConfig, episodes: int, start_speed: float = 0.0,
                     seed: int = EVAL_SEED) -> ParkourEnvConfig:
-  """The evaluation worlds: `seed` (EVAL_SEED unless asked; never the training seed), no curriculum (every kind and level alike), every episode at rest
-  whatever start speeds the config trains with, or all of them at start_speed (m/s), from the default
-  joint pose (no joint reset noise)."""
+  """The evaluation worlds: `seed` (EVAL_SEED unless asked; never the training seed), no curriculum (every kind
+  and level alike), every episode at rest whatever start speeds the config trains with, or all of them at
+  start_speed (m/s), from the default joint pose (no joint reset noise)."""
   parkour = dataclasses.replace(env.parkour, start_speed_range=(start_speed, start_speed), start_speed_fraction=1.0,
                                 joint_reset_noise=(0.0, 0.0), random_initial_episode_length=False)
   validate(parkour, "--eval-start-speed", "env.parkour.")

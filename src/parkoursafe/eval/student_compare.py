@@ -50,6 +50,16 @@ def kind_rows(res: dict) -> list[dict]:
           for kind, levels in s.items()]
 
 
+def _teacher_sha256(record: dict):
+  return (record.get("teacher_checkpoint") or {}).get("sha256")
+
+
+def _require_one(records: list[dict], value, what: str, caller: str) -> None:
+  """Fails unless `value(record)` is the same for every record."""
+  if len({value(r) for r in records}) != 1:
+    raise ValueError(f"{caller}: the records differ in {what}")
+
+
 def pooled_comparison(records: list[dict]) -> dict:
   """One comparison record from evaluations of the same student and teacher on worlds of different seeds
   (`train_parkour.py --eval-only --eval-seed`): every count pooled by episodes, overall, per kind and per kind
@@ -59,10 +69,9 @@ def pooled_comparison(records: list[dict]) -> dict:
   seeds = [r.get("seed") for r in records]
   if len(set(seeds)) != len(seeds):
     raise ValueError(f"pooled_comparison: the seeds {seeds} repeat: the same worlds would count twice")
-  if len({r.get("student_checkpoint_sha256") for r in records}) != 1:
-    raise ValueError("pooled_comparison: the records differ in student_checkpoint_sha256: another student")
-  if len({(r.get("teacher_checkpoint") or {}).get("sha256") for r in records}) != 1:
-    raise ValueError("pooled_comparison: the records differ in teacher_checkpoint.sha256: another teacher")
+  _require_one(records, lambda r: r.get("student_checkpoint_sha256"), "student_checkpoint_sha256: another student",
+               "pooled_comparison")
+  _require_one(records, _teacher_sha256, "teacher_checkpoint.sha256: another teacher", "pooled_comparison")
 
   def pool(side: str) -> dict:
     sides = [r[side] for r in records]
@@ -86,10 +95,9 @@ def teacher_self_agreement(records: list[dict]) -> list[dict]:
   worlds (the same seed and world count; a GPU run is not bit-reproducible, so the same policy meets the same
   worlds with other outcomes). One row per ordered pair: the kind-and-level cells that identical policy meets
   and the ones it misses (kind, level, falls difference in pp, waypoint ratio)."""
-  if len({(r.get("seed"), r["teacher"]["episodes"]) for r in records}) != 1:
-    raise ValueError("teacher_self_agreement: the records are not of the same worlds (seed and episode count)")
-  if len({(r.get("teacher_checkpoint") or {}).get("sha256") for r in records}) != 1:
-    raise ValueError("teacher_self_agreement: the records differ in teacher_checkpoint.sha256: another teacher")
+  _require_one(records, lambda r: (r.get("seed"), r["teacher"]["episodes"]),
+               "seed and episode count: not the same worlds", "teacher_self_agreement")
+  _require_one(records, _teacher_sha256, "teacher_checkpoint.sha256: another teacher", "teacher_self_agreement")
   rows = []
   for i, a in enumerate(records):
     for j, b in enumerate(records):
@@ -129,22 +137,18 @@ def comparison_markdown(res: dict) -> str:
 def main(argv=None) -> int:
   """python -m parkoursafe.eval.student_compare EVAL.json [EVAL.json ...] [--out DIR]: the records of one student
   and teacher on worlds of different seeds pooled into one comparison (eval_pooled.json, eval_by_level_pooled.md
-  in DIR; printed without it). gzipped records (.json.gz) are read as they are."""
+  in DIR; printed without it). gzipped records (.json.gz) are read as they are (`eval.report.read_record`)."""
   import argparse
-  import gzip
   import json
   from pathlib import Path
+
+  from parkoursafe.eval.report import read_record
 
   ap = argparse.ArgumentParser(description=main.__doc__.split(":")[0])
   ap.add_argument("records", nargs="+", help="eval.json files of evaluate_student (train_parkour.py --eval-only)")
   ap.add_argument("--out", default=None, help="folder for eval_pooled.json and eval_by_level_pooled.md")
   args = ap.parse_args(argv)
-  opened = [gzip.open(p, "rt") if p.endswith(".gz") else open(p) for p in args.records]
-  records = []
-  for f in opened:
-    with f:
-      records.append(json.load(f))
-  pooled = {**pooled_comparison(records), "records": list(args.records)}
+  pooled = {**pooled_comparison([read_record(p) for p in args.records]), "records": list(args.records)}
   md = comparison_markdown(pooled)
   if args.out:
     out = Path(args.out)
