@@ -20,6 +20,7 @@ import shutil
 from pathlib import Path
 
 from parkoursafe import resources
+from parkoursafe.fileio import atomic_write_text
 from parkoursafe.train_common import run_cli
 
 MANIFEST = "grid_cells.json"
@@ -103,9 +104,7 @@ def main(argv=None) -> dict:
   manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"cells": {}}
   manifest["cells"].update(shipped)
   manifest["grid"] = str(grid)
-  tmp = manifest_path.with_suffix(".tmp")
-  tmp.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-  tmp.replace(manifest_path)
+  atomic_write_text(manifest_path, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
   print(f"shipped {len(shipped)} cells into {out} ({MANIFEST})")
   return manifest
 
